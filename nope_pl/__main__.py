@@ -1,0 +1,5 @@
+import sys
+
+from nope_pl.cli import main
+
+sys.exit(main())

@@ -1,0 +1,62 @@
+"""One entry point: ``python -m nope_pl <subcommand>``.
+
+``fit``, ``validate``, ``test`` and ``predict`` are LightningCLI's; the project's own tools
+(``render``, ``preview``, ``pose``, ``sweep``, ``benchmark``) are plain functions
+``main(argv: list[str]) -> int`` registered in :data:`SUBCOMMANDS` and imported lazily, so
+``--help`` stays fast and a broken optional tool cannot break training.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+
+__all__ = ["SUBCOMMANDS", "main"]
+
+LIGHTNING_SUBCOMMANDS = {
+    "fit": "train a model (NOPE, PIZZA or the embedded encoder) from a --config",
+    "validate": "run the validation loop of a config on a checkpoint (--ckpt_path)",
+    "test": "full evaluation: the paper's Table 1 (results.json/.csv/.md in the run dir)",
+    "predict": "write per-pair predictions for a dataset split",
+}
+
+#: name -> ("module:function", one-line help). The function takes argv and returns an exit code.
+SUBCOMMANDS: dict[str, tuple[str, str]] = {
+    "render": ("nope_pl.render.cli:main", "render the synthetic benchmark dataset to disk"),
+    "preview": ("nope_pl.render.cli:preview_main", "contact sheet of every category / templates"),
+    "pose": ("nope_pl.pose_cli:main", "estimate the relative pose of your own ref/query images"),
+    "sweep": ("nope_pl.sweeps.cli:main", "robustness sweeps (occlusion) over checkpoints"),
+    "benchmark": ("nope_pl.benchmarks:main", "speed benchmarks (render, template bank, matching)"),
+}
+
+
+def _usage() -> str:
+    lines = ["usage: python -m nope_pl <subcommand> [options]", "", "subcommands:"]
+    width = max(len(n) for n in [*LIGHTNING_SUBCOMMANDS, *SUBCOMMANDS])
+    for name, text in LIGHTNING_SUBCOMMANDS.items():
+        lines.append(f"  {name:<{width}}  {text}")
+    for name, (_, text) in SUBCOMMANDS.items():
+        lines.append(f"  {name:<{width}}  {text}")
+    lines += ["", "`python -m nope_pl <subcommand> --help` shows the options of one subcommand."]
+    return "\n".join(lines)
+
+
+def _resolve(target: str):
+    module_name, func_name = target.split(":")
+    return getattr(importlib.import_module(module_name), func_name)
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] in ("-h", "--help"):
+        print(_usage())
+        return 0 if argv else 2
+    name, rest = argv[0], argv[1:]
+    if name in LIGHTNING_SUBCOMMANDS:
+        from nope_pl.lit.cli import run_lightning_cli
+
+        return run_lightning_cli([name, *rest])
+    if name in SUBCOMMANDS:
+        return int(_resolve(SUBCOMMANDS[name][0])(rest) or 0)
+    print(f"error: unknown subcommand {name!r}\n\n{_usage()}", file=sys.stderr)
+    return 2
