@@ -1,0 +1,213 @@
+"""LightningDataModule over (reference, query) pairs of the dataset layout."""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import lightning.pytorch as pl
+import torch
+from torch.utils.data import DataLoader
+
+from nope_pl.data.augment import AppearanceAugmentation
+from nope_pl.data.batch import PairBatch, collate_pairs
+from nope_pl.data.dataset import (
+    DatasetError,
+    EvalPairDataset,
+    SplitIndex,
+    TrainPairDataset,
+    read_split,
+    split_exists,
+)
+from nope_pl.data.latent_cache import ImageEncoder, LatentCache
+from nope_pl.data.samplers import ContiguousDistributedSampler
+
+__all__ = ["RenderSpec", "PairDataModule"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class RenderSpec:
+    """How ``prepare_data`` renders the dataset when it is missing (``python -m nope_pl render``)."""
+
+    objects_per_category: dict[str, int] = field(
+        default_factory=lambda: {"train": 40, "novel_instances": 4, "unseen": 5}
+    )
+    image_size: int = 64  # rendered resolution (px)
+    seed: int = 0
+    workers: int = 2
+
+
+class PairDataModule(pl.LightningDataModule):
+    """Training pairs from ``train_split``; evaluation sets per split in ``eval_splits``.
+
+    Args:
+        root: dataset root holding ``<split>/metaData_shapeNet.json`` (docs/dataset_format.md).
+        render: when given and a split is missing, ``prepare_data`` renders the dataset.
+        image_size: images are resized to this square size (None: as stored).
+        train_split: split of training pairs (all 90 ordered view pairs per object).
+        eval_splits: validation/test/predict splits, one dataloader each (5 x 5 pairs/object).
+        batch_size / eval_batch_size: pairs per batch; eval batches of 25 * k keep the pairs of
+            one object together.
+        serve_images: load pixels (PIZZA, augmentation, occlusion); latents, once attached by
+            the model (:meth:`attach_latents`), are served as well.
+        augment: appearance augmentation of training images (kornia), None for none.
+        latent_cache_dir: where encoded latents are kept (default ``<root>/.latents``).
+        max_train_objects: keep only the first objects of the train split (debugging).
+    """
+
+    def __init__(
+        self,
+        root: str = "data/quickstart",
+        render: RenderSpec | None = None,
+        image_size: int | None = 64,
+        train_split: str = "train",
+        eval_splits: list[str] = ["novel_instances", "unseen"],  # noqa: B006 (jsonargparse)
+        batch_size: int = 64,
+        eval_batch_size: int = 100,
+        num_workers: int = 0,
+        serve_images: bool = True,
+        augment: AppearanceAugmentation | None = None,
+        latent_cache_dir: str | None = None,
+        max_train_objects: int | None = None,
+    ) -> None:
+        super().__init__()
+        self.root = Path(root)
+        self.render = render
+        self.image_size = image_size
+        self.train_split = train_split
+        self.eval_splits = list(eval_splits)
+        self.batch_size = batch_size
+        self.eval_batch_size = eval_batch_size
+        self.num_workers = num_workers
+        self.serve_images = serve_images
+        self.augment = augment
+        self.latent_cache = LatentCache(latent_cache_dir or self.root / ".latents")
+        self.max_train_objects = max_train_objects
+        self.splits: dict[str, SplitIndex] = {}
+        self.latents: dict[str, torch.Tensor] = {}
+        self.category_names: list[str] = []
+
+    # ------------------------------------------------------------------ preparation
+    @property
+    def all_splits(self) -> list[str]:
+        return list(dict.fromkeys([self.train_split, *self.eval_splits]))
+
+    def prepare_data(self) -> None:
+        missing = [s for s in self.all_splits if not split_exists(self.root, s)]
+        if not missing:
+            return
+        if self.render is None:
+            raise DatasetError(
+                f"{self.root}: split(s) {missing} not found and no `render:` spec given "
+                f"(render them with `python -m nope_pl render --out {self.root}`)"
+            )
+        from nope_pl.render import render_dataset
+
+        log.info("rendering dataset %s (missing splits %s)", self.root, missing)
+        render_dataset(
+            self.root,
+            objects_per_category=self.render.objects_per_category,
+            image_size=self.render.image_size,
+            seed=self.render.seed,
+            workers=self.render.workers,
+        )
+
+    def setup(self, stage: str | None = None) -> None:
+        if self.splits:
+            return
+        for name in self.all_splits:
+            split = read_split(self.root, name)
+            if name == self.train_split and self.max_train_objects is not None:
+                split = SplitIndex(
+                    split.root, split.name, split.records[: self.max_train_objects],
+                    split.T_cam_obj[: self.max_train_objects],
+                    None if split.K is None else split.K[: self.max_train_objects],
+                )
+            self.splits[name] = split
+        names: list[str] = []
+        for split in self.splits.values():
+            names += split.category_names
+        self.category_names = list(dict.fromkeys(names))
+
+    def split_categories(self, split: str) -> list[str]:
+        return self.splits[split].category_names
+
+    def attach_latents(
+        self, encoder: ImageEncoder, device: torch.device | str = "cpu", batch_size: int = 64
+    ) -> None:
+        """Encode (or load from the cache) every view of every split; batches then carry latents.
+
+        Under DDP rank 0 encodes and writes the cache while the other ranks wait, then all load.
+        """
+        trainer = self._trainer
+        for name, split in self.splits.items():
+            if name in self.latents:
+                continue
+            is_zero = trainer is None or trainer.is_global_zero
+            if is_zero:
+                self.latents[name] = self.latent_cache.get_or_compute(
+                    split, encoder, self.image_size, batch_size, device
+                )
+            if trainer is not None:
+                trainer.strategy.barrier("latent_cache")
+            if not is_zero:
+                self.latents[name] = self.latent_cache.load(
+                    self.latent_cache.path_for(split, encoder, self.image_size)
+                )
+
+    # ------------------------------------------------------------------ datasets and loaders
+    def _dataset(self, name: str, cls):
+        return cls(
+            self.splits[name],
+            self.category_names,
+            image_size=self.image_size,
+            serve_images=self.serve_images or name not in self.latents,
+            latents=self.latents.get(name),
+        )
+
+    def train_dataset(self) -> TrainPairDataset:
+        return self._dataset(self.train_split, TrainPairDataset)
+
+    def eval_dataset(self, name: str) -> EvalPairDataset:
+        return self._dataset(name, EvalPairDataset)
+
+    def train_dataloader(self) -> DataLoader:
+        return DataLoader(
+            self.train_dataset(),
+            batch_size=self.batch_size,
+            shuffle=True,
+            drop_last=True,
+            num_workers=self.num_workers,
+            collate_fn=collate_pairs,
+            persistent_workers=self.num_workers > 0,
+        )
+
+    def _eval_loaders(self) -> list[DataLoader]:
+        loaders = []
+        for name in self.eval_splits:
+            dataset = self.eval_dataset(name)
+            loaders.append(
+                DataLoader(
+                    dataset,
+                    batch_size=self.eval_batch_size,
+                    sampler=ContiguousDistributedSampler(dataset),
+                    num_workers=self.num_workers,
+                    collate_fn=collate_pairs,
+                )
+            )
+        return loaders
+
+    val_dataloader = _eval_loaders
+    test_dataloader = _eval_loaders
+    predict_dataloader = _eval_loaders
+
+    def on_after_batch_transfer(self, batch: PairBatch, dataloader_idx: int) -> PairBatch:
+        trainer = self._trainer
+        training = trainer is not None and trainer.training
+        if self.augment is not None and training and batch.ref_image is not None:
+            batch.ref_image = self.augment(batch.ref_image)
+            batch.query_image = self.augment(batch.query_image)
+        return batch

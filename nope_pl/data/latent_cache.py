@@ -1,0 +1,114 @@
+"""Encode every image of a split once and keep the latents on disk.
+
+The cache key combines the dataset CONTENT (metadata, poses and every PNG's bytes), the image
+size fed to the encoder and the encoder's weight fingerprint, so re-rendering the data or
+changing the encoder invalidates it while re-running the same job reuses it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import os
+from pathlib import Path
+from typing import Protocol
+
+import torch
+from tqdm.auto import tqdm
+
+from nope_pl.data.dataset import VIEWS_PER_KIND, SplitIndex, load_rgba, rgba_to_tensors, view_image_path
+
+__all__ = ["ImageEncoder", "dataset_fingerprint", "encode_split", "LatentCache"]
+
+log = logging.getLogger(__name__)
+
+
+class ImageEncoder(Protocol):
+    """What the cache needs of an encoder (``nope_pl.models.encoder.FrozenEncoder`` is one)."""
+
+    fingerprint: str
+
+    def encode(self, images: torch.Tensor) -> torch.Tensor:  # (B, 3, H, W) [0, 1] -> (B, c, h, w)
+        ...
+
+
+def dataset_fingerprint(split: SplitIndex) -> str:
+    """Content hash of a split: metadata file, every poses.npz and every view PNG."""
+    h = hashlib.blake2b(digest_size=16)
+    h.update((split.root / "metaData_shapeNet.json").read_bytes())
+    for record in split.records:
+        folder = split.root / "images" / f"{record.idx:06d}"
+        h.update((folder / "poses.npz").read_bytes())
+        for view in range(2 * VIEWS_PER_KIND):
+            h.update(view_image_path(split.root, record.idx, view).read_bytes())
+    return h.hexdigest()
+
+
+@torch.inference_mode()
+def encode_split(
+    split: SplitIndex,
+    encoder: ImageEncoder,
+    image_size: int | None,
+    batch_size: int = 64,
+    device: torch.device | str = "cpu",
+    dtype: torch.dtype = torch.float32,
+) -> torch.Tensor:
+    """(O, 10, c, h, w) latents of every view of every object of ``split``."""
+    paths = [
+        view_image_path(split.root, r.idx, v)
+        for r in split.records
+        for v in range(2 * VIEWS_PER_KIND)
+    ]
+    chunks = []
+    for start in tqdm(range(0, len(paths), batch_size), desc=f"encode {split.name}", unit="batch"):
+        images = torch.stack(
+            [rgba_to_tensors(load_rgba(p, image_size))[0] for p in paths[start : start + batch_size]]
+        )
+        chunks.append(encoder.encode(images.to(device)).to("cpu", dtype))
+    latents = torch.cat(chunks)
+    return latents.reshape(len(split), 2 * VIEWS_PER_KIND, *latents.shape[1:])
+
+
+class LatentCache:
+    """Latents of whole splits stored as ``<cache_dir>/<split>-<key>.pt``."""
+
+    def __init__(self, cache_dir: str | Path, dtype: torch.dtype = torch.float32) -> None:
+        self.cache_dir = Path(cache_dir)
+        self.dtype = dtype
+        self.hits = 0
+        self.misses = 0
+        self._fingerprints: dict[Path, str] = {}
+
+    def path_for(self, split: SplitIndex, encoder: ImageEncoder, image_size: int | None) -> Path:
+        if split.root not in self._fingerprints:
+            self._fingerprints[split.root] = dataset_fingerprint(split)
+        key = hashlib.blake2b(
+            f"{self._fingerprints[split.root]}|{encoder.fingerprint}|{image_size}|{self.dtype}".encode(),
+            digest_size=8,
+        ).hexdigest()
+        return self.cache_dir / f"{split.name}-{key}.pt"
+
+    def load(self, path: Path) -> torch.Tensor:
+        return torch.load(path, map_location="cpu", mmap=True, weights_only=True)
+
+    def get_or_compute(
+        self,
+        split: SplitIndex,
+        encoder: ImageEncoder,
+        image_size: int | None,
+        batch_size: int = 64,
+        device: torch.device | str = "cpu",
+    ) -> torch.Tensor:
+        path = self.path_for(split, encoder, image_size)
+        if path.is_file():
+            self.hits += 1
+            log.info("latent cache hit: %s", path)
+            return self.load(path)
+        self.misses += 1
+        log.info("latent cache miss: encoding split %s -> %s", split.name, path)
+        latents = encode_split(split, encoder, image_size, batch_size, device, self.dtype)
+        self.cache_dir.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(f".tmp{os.getpid()}")
+        torch.save(latents, tmp)
+        os.replace(tmp, path)  # atomic: an interrupted run never leaves a truncated cache file
+        return latents
