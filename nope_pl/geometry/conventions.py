@@ -115,7 +115,7 @@ def camera_position_from_spherical(
     s = torch.sin(polar_rad)
     return torch.stack(
         [s * torch.cos(azimuth_rad), s * torch.sin(azimuth_rad), torch.cos(polar_rad)], dim=-1
-    ) * torch.as_tensor(distance, dtype=polar_rad.dtype).unsqueeze(-1)
+    ) * torch.as_tensor(distance, dtype=polar_rad.dtype, device=polar_rad.device).unsqueeze(-1)
 
 
 def spherical_from_direction(direction: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:

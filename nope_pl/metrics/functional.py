@@ -68,10 +68,13 @@ def geodesic_error_rad(R_a: torch.Tensor, R_b: torch.Tensor) -> torch.Tensor:
     """
     M = R_a @ R_b.transpose(-1, -2)
     cos = (M.diagonal(dim1=-2, dim2=-1).sum(-1) - 1.0) / 2.0
-    axial = torch.stack(
-        [M[..., 2, 1] - M[..., 1, 2], M[..., 0, 2] - M[..., 2, 0], M[..., 1, 0] - M[..., 0, 1]],
-        dim=-1,
-    ) / 2.0  # sin(angle) * unit axis
+    axial = (
+        torch.stack(
+            [M[..., 2, 1] - M[..., 1, 2], M[..., 0, 2] - M[..., 2, 0], M[..., 1, 0] - M[..., 0, 1]],
+            dim=-1,
+        )
+        / 2.0
+    )  # sin(angle) * unit axis
     return torch.atan2(_safe_norm(axial), cos)
 
 
