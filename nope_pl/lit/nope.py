@@ -1,0 +1,208 @@
+"""NOPE as a LightningModule: frozen encoder + pose-conditioned U-Net, L2 in latent space.
+
+Training: ``|| F(e_ref, R_query_ref) - e_query ||^2`` (mean over latent elements) on pairs of
+views of the same training object. Evaluation: template banks predicted from the reference
+latent, matched against the query latent (:mod:`nope_pl.retrieval`); wiring of metrics is
+inherited from :class:`~nope_pl.lit.base.PoseEstimatorModule`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict
+from typing import Literal
+
+import torch
+import torch.nn.functional as F
+
+from nope_pl.data.batch import PairBatch
+from nope_pl.lit.base import PoseEstimatorModule, PosePrediction
+from nope_pl.models.encoder import FrozenEncoder
+from nope_pl.models.unet import PoseConditionedUNet, UNetConfig
+from nope_pl.retrieval.estimate import estimate_poses
+from nope_pl.retrieval import (
+    TemplateSet,
+    benchmark_templates,
+    reference_frame_templates,
+)
+
+__all__ = ["NopeModule", "TemplateSetting", "reference_polar_deg"]
+
+TemplateSetting = Literal["benchmark", "reference_frame", "reference_frame_hint"]
+_DTYPES = {"float32": None, "float16": torch.float16, "bfloat16": torch.bfloat16}
+
+
+def reference_polar_deg(R_ref: torch.Tensor) -> torch.Tensor:
+    """(B,) polar angle (from the object's +z) of look-at reference cameras, degrees.
+
+    The camera's forward axis in object coordinates is the third row of ``R_cam_obj``; the
+    camera sits at minus that direction from the centre it looks at.
+    """
+    return torch.rad2deg(torch.acos((-R_ref[..., 2, 2]).clamp(-1.0, 1.0)))
+
+
+class NopeModule(PoseEstimatorModule):
+    """NOPE training and evaluation.
+
+    Args:
+        unet: U-Net architecture (see :class:`~nope_pl.models.unet.UNetConfig`).
+        encoder: ``"embedded"`` (shipped small KL autoencoder), a local diffusers VAE directory
+            or a hub id (e.g. ``stabilityai/sd-vae-ft-mse``; needs a network once).
+        encoder_subfolder: subfolder of ``encoder`` holding the VAE (``vae`` for SD pipelines).
+        loss: ``l2`` (mean squared error over latent elements, the paper) or ``l1``.
+        lr / weight_decay / warmup_steps: AdamW (paper lr 5e-5) with linear warm-up, then
+            cosine decay to ``min_lr_ratio * lr`` over the run when ``cosine`` is set.
+        val_template_level: icosphere level of the (fast, coarse) validation templates.
+        test_template_level: icosphere level for test / predict (2 = 337 upper-hemisphere views).
+        test_settings: template sets evaluated by ``test``: ``benchmark`` (placed with the
+            reference's true pose, the paper's protocol), ``reference_frame`` (reference pose
+            unknown: full sphere upright w.r.t. the reference image) and
+            ``reference_frame_hint`` (unknown pose but known reference elevation).
+        temperature: softmax temperature on mean squared latent distances (None: adaptive).
+        chunk_size: U-Net items per forward pass when predicting template latents.
+        bank_dtype: precision of template prediction: float32, float16 or bfloat16.
+        use_latent_cache: encode every dataset image once (cached on disk) instead of per step.
+    """
+
+    def __init__(
+        self,
+        unet: UNetConfig | None = None,
+        encoder: str = "embedded",
+        encoder_subfolder: str | None = None,
+        loss: Literal["l2", "l1"] = "l2",
+        lr: float = 5e-5,
+        weight_decay: float = 0.01,
+        warmup_steps: int = 500,
+        cosine: bool = False,
+        min_lr_ratio: float = 0.1,
+        val_template_level: int = 0,
+        test_template_level: int = 2,
+        test_settings: list[TemplateSetting] = ["benchmark", "reference_frame_hint", "reference_frame"],  # noqa: B006
+        temperature: float | None = None,
+        chunk_size: int = 1024,
+        bank_dtype: Literal["float32", "float16", "bfloat16"] = "float32",
+        use_latent_cache: bool = True,
+        topk: tuple[int, ...] = (1, 3, 5),
+        thresholds_deg: tuple[float, ...] = (15.0, 30.0),
+        monitor_split: str = "unseen",
+    ) -> None:
+        super().__init__(topk=topk, thresholds_deg=thresholds_deg, monitor_split=monitor_split)
+        unet = unet if unet is not None else UNetConfig()
+        if isinstance(unet, dict):
+            unet = UNetConfig(**unet)
+        if loss not in ("l2", "l1"):
+            raise ValueError(f"loss must be 'l2' or 'l1', got {loss!r}")
+        unknown = set(test_settings) - {"benchmark", "reference_frame", "reference_frame_hint"}
+        if unknown or not test_settings:
+            raise ValueError(f"test_settings: unknown or empty {sorted(unknown) or test_settings}")
+        self.save_hyperparameters({**locals_hparams(locals()), "unet": asdict(unet)})
+        self.encoder = FrozenEncoder(encoder, subfolder=encoder_subfolder)
+        self.unet = PoseConditionedUNet(unet)
+        self.loss_name = loss
+        self.lr, self.weight_decay = lr, weight_decay
+        self.warmup_steps, self.cosine, self.min_lr_ratio = warmup_steps, cosine, min_lr_ratio
+        self.val_template_level, self.test_template_level = val_template_level, test_template_level
+        self.test_settings = list(test_settings)
+        self.temperature, self.chunk_size = temperature, chunk_size
+        self.bank_dtype = _DTYPES[bank_dtype]
+        self.use_latent_cache = use_latent_cache
+
+    # ------------------------------------------------------------------ data wiring
+    def setup(self, stage: str) -> None:
+        super().setup(stage)
+        dm = self.trainer.datamodule if self._trainer is not None else None
+        if self.use_latent_cache and dm is not None and hasattr(dm, "attach_latents"):
+            device = self.trainer.strategy.root_device
+            self.encoder.to(device)
+            dm.attach_latents(self.encoder, device=device)
+
+    def latents(self, batch: PairBatch) -> tuple[torch.Tensor, torch.Tensor]:
+        """(B, c, h, w) reference and query latents: cached ones, else encoded now."""
+        ref = batch.ref_latent if batch.ref_latent is not None else self.encoder.encode(batch.ref_image)
+        query = (
+            batch.query_latent
+            if batch.query_latent is not None
+            else self.encoder.encode(batch.query_image)
+        )
+        return ref, query
+
+    # ------------------------------------------------------------------ training
+    def latent_loss(self, pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+        if self.loss_name == "l2":
+            return F.mse_loss(pred, target)
+        return F.l1_loss(pred, target)
+
+    def training_step(self, batch: PairBatch, batch_idx: int) -> torch.Tensor:
+        ref, query = self.latents(batch)
+        loss = self.latent_loss(self.unet(ref, batch.R_query_ref), query)
+        self.log("train/loss", loss, prog_bar=True, batch_size=len(batch))
+        return loss
+
+    def validation_step(self, batch: PairBatch, batch_idx: int, dataloader_idx: int = 0) -> None:
+        ref, query = self.latents(batch)
+        loss = self.latent_loss(self.unet(ref, batch.R_query_ref), query)
+        split = self._split_name(dataloader_idx)
+        self.log(f"val/{split}/loss", loss, batch_size=len(batch), add_dataloader_idx=False,
+                 sync_dist=True)
+        super().validation_step(batch, batch_idx, dataloader_idx)
+
+    def configure_optimizers(self):
+        optimizer = torch.optim.AdamW(self.unet.parameters(), lr=self.lr, weight_decay=self.weight_decay)
+        total = max(1, int(self.trainer.estimated_stepping_batches)) if self._trainer else 1
+        warmup = max(0, self.warmup_steps)
+
+        def factor(step: int) -> float:
+            if step < warmup:
+                return (step + 1) / warmup
+            if not self.cosine:
+                return 1.0
+            progress = min(1.0, (step - warmup) / max(1, total - warmup))
+            return self.min_lr_ratio + (1 - self.min_lr_ratio) * 0.5 * (1 + math.cos(math.pi * progress))
+
+        scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, factor)
+        return {"optimizer": optimizer, "lr_scheduler": {"scheduler": scheduler, "interval": "step"}}
+
+    # ------------------------------------------------------------------ evaluation
+    def eval_settings(self, stage: str) -> list[str]:
+        return ["benchmark"] if stage == "val" else list(self.test_settings)
+
+    def _template_level(self) -> int:
+        trainer = self._trainer
+        coarse = trainer is not None and (trainer.validating or trainer.sanity_checking)
+        return self.val_template_level if coarse else self.test_template_level
+
+    def templates(self, batch: PairBatch, setting: str, level: int) -> TemplateSet:
+        """Candidate ``R_query_ref`` (B, N, 3, 3) for every pair under a template ``setting``."""
+        B = len(batch)
+        if setting == "benchmark":
+            t = benchmark_templates(batch.R_ref, level)
+            return TemplateSet(t.R_templates, t.directions)
+        if setting == "reference_frame":
+            t = reference_frame_templates(level, None, dtype=batch.R_ref.dtype)
+            return TemplateSet(t.R_templates.to(batch.R_ref.device).expand(B, -1, -1, -1), t.directions)
+        if setting == "reference_frame_hint":
+            polar = reference_polar_deg(batch.R_ref).tolist()
+            per_hint = {p: reference_frame_templates(level, p, dtype=batch.R_ref.dtype) for p in set(polar)}
+            R = torch.stack([per_hint[p].R_templates for p in polar]).to(batch.R_ref.device)
+            return TemplateSet(R, per_hint[polar[0]].directions)
+        raise ValueError(f"unknown template setting {setting!r}")
+
+    def predict_topk(self, batch: PairBatch, k: int, setting: str) -> PosePrediction:
+        ref, query = self.latents(batch)
+        templates = self.templates(batch, setting, self._template_level())
+        # pairs of one batch come from one split: (object, reference view) identifies a reference
+        ref_key = batch.object_idx * 100 + batch.view_idx[:, 0]
+        result = estimate_poses(
+            self.unet, ref, query, templates, group_key=ref_key, k=k,
+            temperature=self.temperature, chunk_size=self.chunk_size, dtype=self.bank_dtype,
+        )
+        return PosePrediction(
+            R_topk=result.topk_R,
+            scores=result.topk_log_prob,
+            extras={"entropy": result.entropy, "num_modes": result.num_modes},
+        )
+
+
+def locals_hparams(values: dict) -> dict:
+    """Constructor arguments for ``save_hyperparameters`` (without self/__class__)."""
+    return {k: v for k, v in values.items() if k not in ("self", "__class__", "unet")}

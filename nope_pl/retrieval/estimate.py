@@ -1,0 +1,83 @@
+"""Pose estimation for batches of (reference, query) pairs: one bank per distinct reference.
+
+Evaluation batches hold several queries of the same reference (the paper's 5 x 5 protocol);
+predicting template latents is the expensive step, so it runs once per distinct reference and
+every query of that reference is matched against the same bank.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor
+
+from nope_pl.retrieval.bank import TemplateSet, UNetCallable, build_template_bank
+from nope_pl.retrieval.matching import Temperature, match
+
+__all__ = ["PoseEstimate", "estimate_poses"]
+
+
+@dataclass
+class PoseEstimate:
+    topk_R: Tensor  # (B, K, 3, 3) candidate R_query_ref, best first
+    topk_log_prob: Tensor  # (B, K)
+    prob: Tensor  # (B, N) distribution over the templates
+    pred_idx: Tensor  # (B,) top-1 template index
+    entropy: Tensor  # (B,) nats
+    num_modes: Tensor  # (B,) long
+
+
+def estimate_poses(
+    unet: UNetCallable,
+    ref_latent: Tensor,
+    query_latent: Tensor,
+    templates: TemplateSet,
+    group_key: Tensor | None = None,
+    k: int = 5,
+    temperature: Temperature | None = "auto",
+    chunk_size: int | None = 1024,
+    dtype: torch.dtype | None = None,
+) -> PoseEstimate:
+    """Predict the templates of each distinct reference once, match every query against them.
+
+    Args:
+        unet: ``unet(ref_latent, R_query_ref)``, in eval mode.
+        ref_latent: (B, c, h, w) reference latent of each pair.
+        query_latent: (B, c, h, w) query latent of each pair.
+        templates: ``R_templates`` (B, N, 3, 3) per pair or (N, 3, 3) shared; ``directions``
+            (N, 3) shared by all pairs (the template grid).
+        group_key: (B,) equal for pairs sharing a reference (default: each pair its own).
+    """
+    B = ref_latent.shape[0]
+    if group_key is None:
+        group_key = torch.arange(B, device=ref_latent.device)
+    keys, inverse = torch.unique(group_key, return_inverse=True)  # (U,), (B,)
+    first = torch.full((len(keys),), B, dtype=torch.long, device=inverse.device)
+    first = first.scatter_reduce(0, inverse, torch.arange(B, device=inverse.device), "amin")
+    R = templates.R_templates
+    R_unique = R[first] if R.dim() == 4 else R
+    bank = build_template_bank(
+        unet, ref_latent[first], R_unique, templates.directions, chunk_size=chunk_size, dtype=dtype
+    )
+    N = bank.num_templates
+    K = min(k, N)
+    out = {
+        "topk_R": query_latent.new_zeros((B, K, 3, 3)),
+        "topk_log_prob": query_latent.new_zeros((B, K)),
+        "prob": query_latent.new_zeros((B, N)),
+        "pred_idx": torch.zeros(B, dtype=torch.long, device=query_latent.device),
+        "entropy": query_latent.new_zeros((B,)),
+        "num_modes": torch.zeros(B, dtype=torch.long, device=query_latent.device),
+    }
+    for u in range(len(keys)):
+        idx = (inverse == u).nonzero().squeeze(1)
+        result = match(query_latent[idx], bank.select(u), k=K,
+                       temperature="auto" if temperature is None else temperature)
+        out["topk_R"][idx] = result.topk_R.to(out["topk_R"])
+        out["topk_log_prob"][idx] = result.log_prob.gather(1, result.topk_idx).to(out["topk_log_prob"])
+        out["prob"][idx] = result.prob.to(out["prob"])
+        out["pred_idx"][idx] = result.pred_idx
+        out["entropy"][idx] = result.ambiguity.entropy.to(out["entropy"])
+        out["num_modes"][idx] = result.ambiguity.num_modes
+    return PoseEstimate(**out)
