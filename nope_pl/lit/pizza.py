@@ -1,0 +1,147 @@
+"""PIZZA baseline LightningModule: direct regression of ``R_query_ref`` with a geodesic loss.
+
+Wiring only: the network is :class:`nope_pl.models.pizza.PizzaNet`, the loss
+:func:`nope_pl.metrics.functional.geodesic_loss` (radians), the optimiser AdamW with a linear
+warm-up and an optional cosine decay. Inputs are :class:`~nope_pl.data.batch.PairBatch` images,
+so the DataModule must serve them (``serve_images: true``); appearance augmentation, when
+wanted, is the DataModule's ``augment`` (applied after transfer to the device, training only).
+
+PIZZA is a single-hypothesis regressor: :meth:`PizzaModule.predict_topk` repeats its one
+prediction K times, so its top-3 / top-5 metrics equal its top-1.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Literal
+
+import lightning.pytorch as pl
+import torch
+
+from nope_pl.data.batch import PairBatch
+from nope_pl.metrics.functional import geodesic_error_deg, geodesic_loss
+from nope_pl.models.pizza import PizzaNet, RotationHead
+
+__all__ = ["PizzaModule", "warmup_cosine_factor"]
+
+LrSchedule = Literal["constant", "cosine"]
+
+
+def warmup_cosine_factor(
+    step: int, warmup_steps: int, total_steps: int | None, schedule: LrSchedule
+) -> float:
+    """Multiplier of the base learning rate at optimiser step ``step``.
+
+    Linear warm-up from ``1 / (warmup_steps + 1)`` to 1 over ``warmup_steps`` steps, then 1
+    (``"constant"``) or a cosine decay to 0 at ``total_steps`` (``"cosine"``).
+    """
+    if step < warmup_steps:
+        return (step + 1) / (warmup_steps + 1)
+    if schedule == "constant" or total_steps is None or total_steps <= warmup_steps:
+        return 1.0
+    progress = min(1.0, (step - warmup_steps) / (total_steps - warmup_steps))
+    return 0.5 * (1.0 + math.cos(math.pi * progress))
+
+
+class PizzaModule(pl.LightningModule):
+    """PIZZA: shared ResNet-18, concatenated features, MLP regressing ``R_query_ref``.
+
+    Args:
+        rotation_head: ``"axis_angle"`` (the paper's) or ``"6d"``, see :mod:`nope_pl.models.pizza`.
+        hidden_dims: MLP hidden widths.
+        dropout: dropout before each hidden layer of the MLP.
+        backbone_weights_path: optional local torchvision ``resnet18`` state dict (ImageNet
+            initialisation, see :mod:`nope_pl.models.resnet`); None trains from scratch.
+        lr: AdamW base learning rate.
+        weight_decay: AdamW weight decay.
+        betas: AdamW betas.
+        warmup_steps: optimiser steps of linear learning-rate warm-up.
+        lr_schedule: ``"constant"`` after warm-up, or ``"cosine"`` decay to 0 at the end of
+            training (``trainer.estimated_stepping_batches``).
+    """
+
+    def __init__(
+        self,
+        rotation_head: RotationHead = "axis_angle",
+        hidden_dims: Sequence[int] = (512, 256),
+        dropout: float = 0.0,
+        backbone_weights_path: str | None = None,
+        lr: float = 3e-4,
+        weight_decay: float = 1e-4,
+        betas: tuple[float, float] = (0.9, 0.999),
+        warmup_steps: int = 100,
+        lr_schedule: LrSchedule = "cosine",
+    ) -> None:
+        super().__init__()
+        if lr_schedule not in ("constant", "cosine"):
+            raise ValueError(f"lr_schedule must be 'constant' or 'cosine', got {lr_schedule!r}")
+        self.save_hyperparameters()
+        self.net = PizzaNet(
+            rotation_head=rotation_head,
+            hidden_dims=tuple(hidden_dims),
+            dropout=dropout,
+            backbone_weights_path=backbone_weights_path,
+        )
+
+    @staticmethod
+    def _images(batch: PairBatch) -> tuple[torch.Tensor, torch.Tensor]:
+        if batch.ref_image is None or batch.query_image is None:
+            raise ValueError(
+                "PIZZA regresses from images but the batch has none: serve them from the "
+                "DataModule (data.init_args.serve_images: true)"
+            )
+        return batch.ref_image, batch.query_image
+
+    def forward(self, ref_image: torch.Tensor, query_image: torch.Tensor) -> torch.Tensor:
+        """(B, 3, H, W) x 2 -> (B, 3, 3) predicted ``R_query_ref``."""
+        return self.net(ref_image, query_image)
+
+    def predict_topk(self, batch: PairBatch, k: int) -> tuple[torch.Tensor, torch.Tensor]:
+        """The single regressed rotation repeated ``k`` times (so top-k == top-1 for PIZZA).
+
+        Returns:
+            ``(R_topk, scores)``: (B, K, 3, 3) candidate ``R_query_ref`` and (B, K) scores, all
+            zero (one hypothesis, no ranking).
+        """
+        R_pred = self(*self._images(batch))  # (B, 3, 3)
+        R_topk = R_pred.unsqueeze(1).expand(-1, k, -1, -1)  # (B, K, 3, 3)
+        scores = R_pred.new_zeros(R_pred.shape[0], k)
+        return R_topk, scores
+
+    def training_step(self, batch: PairBatch, batch_idx: int) -> torch.Tensor:
+        R_pred = self(*self._images(batch))
+        loss = geodesic_loss(R_pred, batch.R_query_ref)  # radians
+        B = len(batch)
+        self.log("train/loss", loss, prog_bar=True, batch_size=B)
+        with torch.no_grad():  # symmetry-unaware, a training-progress signal only
+            error_deg = geodesic_error_deg(R_pred, batch.R_query_ref)
+        self.log("train/error_deg", error_deg.mean(), batch_size=B)
+        self.log("train/acc30", (error_deg <= 30.0).float().mean() * 100.0, batch_size=B)
+        return loss
+
+    def configure_optimizers(self):
+        hp = self.hparams
+        # No weight decay on biases and BatchNorm parameters (the usual ResNet recipe).
+        decay = [p for p in self.parameters() if p.requires_grad and p.dim() > 1]
+        no_decay = [p for p in self.parameters() if p.requires_grad and p.dim() <= 1]
+        optimizer = torch.optim.AdamW(
+            [
+                {"params": decay, "weight_decay": hp.weight_decay},
+                {"params": no_decay, "weight_decay": 0.0},
+            ],
+            lr=hp.lr,
+            betas=tuple(hp.betas),
+        )
+        total_steps = None
+        if self._trainer is not None:
+            estimated = self.trainer.estimated_stepping_batches
+            total_steps = int(estimated) if math.isfinite(estimated) else None
+        scheduler = torch.optim.lr_scheduler.LambdaLR(
+            optimizer,
+            lambda step: warmup_cosine_factor(step, hp.warmup_steps, total_steps, hp.lr_schedule),
+        )
+        return {
+            "optimizer": optimizer,
+            "lr_scheduler": {"scheduler": scheduler, "interval": "step", "frequency": 1},
+        }

@@ -1,0 +1,109 @@
+"""PIZZA baseline: network shapes, rotation heads, top-k contract and a short training run."""
+
+from __future__ import annotations
+
+import lightning.pytorch as pl
+import pytest
+import torch
+from torch.utils.data import DataLoader, Dataset
+
+from nope_pl.data.batch import PairBatch, collate_pairs
+from nope_pl.geometry import is_rotation
+from nope_pl.lit.pizza import PizzaModule, warmup_cosine_factor
+from nope_pl.models.pizza import PizzaNet
+
+
+@pytest.mark.parametrize("rotation_head", ["axis_angle", "6d"])
+@pytest.mark.parametrize("size", [64, 256])
+def test_pizza_net_predicts_rotations(rotation_head, size):
+    net = PizzaNet(rotation_head=rotation_head).eval()
+    ref, query = torch.rand(2, 2, 3, size, size)
+    with torch.no_grad():
+        R = net(ref, query)
+    assert R.shape == (2, 3, 3)
+    assert is_rotation(R, atol=1e-5).all()
+
+
+@pytest.mark.parametrize("rotation_head", ["axis_angle", "6d"])
+def test_untrained_head_starts_near_a_fixed_rotation(rotation_head):
+    # Small last-layer weights: the first predictions sit near the identity (axis-angle) or
+    # near the rotation with rows (e_x, e_y, e_z) (6D), not at random large angles.
+    net = PizzaNet(rotation_head=rotation_head).eval()
+    with torch.no_grad():
+        R = net(*torch.rand(2, 3, 3, 64, 64))
+    torch.testing.assert_close(R, torch.eye(3).expand(3, 3, 3), atol=0.05, rtol=0)
+
+
+def test_unknown_rotation_head_is_rejected():
+    with pytest.raises(ValueError, match="rotation_head"):
+        PizzaNet(rotation_head="quaternion")
+
+
+def test_predict_topk_repeats_the_single_prediction(pair_batch):
+    module = PizzaModule().eval()
+    with torch.no_grad():
+        R_topk, scores = module.predict_topk(pair_batch, k=5)
+        R_top1 = module(pair_batch.ref_image, pair_batch.query_image)
+    assert R_topk.shape == (4, 5, 3, 3) and scores.shape == (4, 5)
+    torch.testing.assert_close(R_topk, R_top1.unsqueeze(1).expand(-1, 5, -1, -1))
+
+
+def test_batch_without_images_gives_a_clear_error(pair_batch):
+    pair_batch.ref_image = pair_batch.query_image = None
+    with pytest.raises(ValueError, match="serve_images"):
+        PizzaModule().training_step(pair_batch, 0)
+
+
+def test_warmup_then_cosine_schedule():
+    assert warmup_cosine_factor(0, 4, 20, "cosine") == pytest.approx(0.2)
+    assert warmup_cosine_factor(3, 4, 20, "cosine") == pytest.approx(0.8)
+    assert warmup_cosine_factor(4, 4, 20, "cosine") == pytest.approx(1.0)
+    assert warmup_cosine_factor(12, 4, 20, "cosine") == pytest.approx(0.5)
+    assert warmup_cosine_factor(20, 4, 20, "cosine") == pytest.approx(0.0)
+    assert warmup_cosine_factor(12, 4, 20, "constant") == 1.0
+
+
+class _FixedPairs(Dataset):
+    """The same few pairs every epoch, one PairBatch record (no batch dimension) per item."""
+
+    def __init__(self, batch: PairBatch) -> None:
+        self.batch = batch
+
+    def __len__(self) -> int:
+        return len(self.batch)
+
+    def __getitem__(self, i: int) -> PairBatch:
+        return PairBatch(**{k: None if v is None else v[i] for k, v in vars(self.batch).items()})
+
+
+class _LossRecorder(pl.Callback):
+    def __init__(self) -> None:
+        self.losses: list[float] = []
+
+    def on_train_batch_end(self, trainer, pl_module, outputs, batch, batch_idx) -> None:
+        self.losses.append(float(outputs["loss"]))
+
+
+def test_pizza_trains_and_loss_decreases(pair_batch_factory):
+    pl.seed_everything(0, verbose=False)
+    loader = DataLoader(
+        _FixedPairs(pair_batch_factory(batch_size=4, image_size=32, seed=1)),
+        batch_size=4,
+        collate_fn=collate_pairs,
+    )
+    module = PizzaModule(lr=1e-3, warmup_steps=1, lr_schedule="constant")
+    recorder = _LossRecorder()
+    trainer = pl.Trainer(
+        accelerator="cpu",
+        max_steps=6,
+        logger=False,
+        enable_checkpointing=False,
+        enable_progress_bar=False,
+        enable_model_summary=False,
+        callbacks=[recorder],
+    )
+    trainer.fit(module, train_dataloaders=loader)
+    losses = recorder.losses
+    assert len(losses) == 6
+    assert all(torch.isfinite(torch.tensor(losses)))
+    assert losses[-1] < 0.8 * losses[0], losses
