@@ -58,3 +58,27 @@ class FakeEncoder:
         self.calls += 1
         pooled = torch.nn.functional.avg_pool2d(images, 4)
         return torch.cat([pooled, pooled.mean(1, keepdim=True)], dim=1)
+
+
+def write_tiny_autoencoder(path: Path) -> Path:
+    """A randomly initialised 2-level diffusers AutoencoderKL (downsample 2), saved to ``path``."""
+    from diffusers import AutoencoderKL
+
+    AutoencoderKL(
+        block_out_channels=(8, 16),
+        down_block_types=("DownEncoderBlock2D",) * 2,
+        up_block_types=("UpDecoderBlock2D",) * 2,
+        latent_channels=4,
+        layers_per_block=1,
+        norm_num_groups=4,
+        sample_size=16,
+    ).save_pretrained(path)
+    return path
+
+
+def tiny_unet_config():
+    from nope_pl.models.unet import UNetConfig
+
+    return UNetConfig(latent_size=8, base_channels=16, channel_mults=(1, 2), num_res_blocks=1,
+                      num_heads=2, pose_embed_dim=32, pose_tokens=2, norm_groups=4,
+                      self_attention=False)

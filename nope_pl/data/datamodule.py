@@ -142,7 +142,7 @@ class PairDataModule(pl.LightningDataModule):
 
         Under DDP rank 0 encodes and writes the cache while the other ranks wait, then all load.
         """
-        trainer = self._trainer
+        trainer = self.trainer
         for name, split in self.splits.items():
             if name in self.latents:
                 continue
@@ -205,7 +205,7 @@ class PairDataModule(pl.LightningDataModule):
     predict_dataloader = _eval_loaders
 
     def on_after_batch_transfer(self, batch: PairBatch, dataloader_idx: int) -> PairBatch:
-        trainer = self._trainer
+        trainer = self.trainer
         training = trainer is not None and trainer.training
         if self.augment is not None and training and batch.ref_image is not None:
             batch.ref_image = self.augment(batch.ref_image)

@@ -131,7 +131,12 @@ class PoseEstimatorModule(pl.LightningModule):
             prefix = stage if setting == settings[0] else f"{stage}_{setting}"
             for split, result in by_split.items():
                 flat = result.to_flat_dict(prefix=f"{prefix}/{split}/")
-                keep = {k: v for k, v in flat.items() if "/mean/" in k or "/overall/" in k}
+                # the full tables go to the results files; the logger gets the category means
+                # (and top-1 only on test, whose logged metrics Lightning prints in full)
+                keep = {
+                    k: v for k, v in flat.items()
+                    if "/mean/" in k and (stage == "val" or "/top1/" in k)
+                }
                 self.log_dict(keep, sync_dist=False, add_dataloader_idx=False)
         main = results.get(settings[0], {}).get(self.monitor_split)
         if main is not None:

@@ -1,0 +1,81 @@
+"""End to end on tiny data: NOPE trains (loss goes down), checkpoints reload to identical
+predictions, and ``test`` writes the paper's Table 1."""
+
+import json
+
+import lightning.pytorch as pl
+import pytest
+import torch
+from fake_data import tiny_unet_config, write_tiny_autoencoder
+
+from nope_pl.data.batch import collate_pairs
+from nope_pl.data.datamodule import PairDataModule
+from nope_pl.lit.callbacks import ResultsWriter
+from nope_pl.lit.nope import NopeModule, reference_polar_deg
+from nope_pl.geometry import look_at, camera_position_from_spherical
+
+
+class LossRecorder(pl.Callback):
+    def __init__(self):
+        self.losses = []
+
+    def on_train_batch_end(self, trainer, pl_module, outputs, batch, batch_idx):
+        self.losses.append(float(outputs["loss"]))
+
+
+@pytest.fixture
+def setup(fake_dataset, tmp_path):
+    ae = write_tiny_autoencoder(tmp_path / "ae")
+    dm = PairDataModule(root=str(fake_dataset), image_size=16, batch_size=16, eval_batch_size=25,
+                        serve_images=False)
+    model = NopeModule(unet=tiny_unet_config(), encoder=str(ae), lr=2e-3, warmup_steps=5,
+                       test_template_level=0, test_settings=["benchmark", "reference_frame"])
+    return dm, model, tmp_path
+
+
+def test_fit_reduces_loss_and_checkpoint_reloads_identically(setup):
+    dm, model, tmp_path = setup
+    torch.manual_seed(0)
+    recorder = LossRecorder()
+    trainer = pl.Trainer(max_steps=60, logger=False, enable_progress_bar=False,
+                         default_root_dir=tmp_path, callbacks=[recorder],
+                         val_check_interval=30, check_val_every_n_epoch=None,
+                         num_sanity_val_steps=0, enable_model_summary=False)
+    trainer.fit(model, dm)
+    first, last = sum(recorder.losses[:10]) / 10, sum(recorder.losses[-10:]) / 10
+    assert last < 0.7 * first, (first, last)
+    assert "benchmark" in model.last_val_results
+
+    ckpt = tmp_path / "m.ckpt"
+    trainer.save_checkpoint(ckpt)
+    reloaded = NopeModule.load_from_checkpoint(ckpt)
+    batch = collate_pairs([dm.eval_dataset("unseen")[i] for i in range(10)])
+    model.eval()
+    reloaded.eval()
+    with torch.no_grad():
+        a = model.predict_topk(batch, 5, "benchmark")
+        b = reloaded.predict_topk(batch, 5, "benchmark")
+    torch.testing.assert_close(a.R_topk, b.R_topk, rtol=0, atol=0)
+    torch.testing.assert_close(a.scores, b.scores, rtol=0, atol=0)
+
+
+def test_test_writes_table1_for_each_template_setting(setup):
+    dm, model, tmp_path = setup
+    trainer = pl.Trainer(logger=False, enable_progress_bar=False, default_root_dir=tmp_path,
+                         callbacks=[ResultsWriter()], enable_model_summary=False)
+    trainer.test(model, dm)
+    results = json.loads((tmp_path / "results.json").read_text())
+    assert set(results["settings"]) == {"benchmark", "reference_frame"}
+    unseen = results["settings"]["benchmark"]["unseen"]
+    assert set(unseen) >= {"bottle", "mug", "mean", "overall"}
+    assert unseen["overall"]["top1"]["count"] == 2 * 25  # 2 objects x 5 refs x 5 queries
+    md = (tmp_path / "results.md").read_text()
+    assert "top1 acc30" in md and "top5 median" in md and "unseen mean" in md
+    assert (tmp_path / "results.csv").read_text().startswith("setting,metric,")
+
+
+def test_reference_polar_angle_of_look_at_cameras():
+    polar = torch.tensor([10.0, 45.0, 89.0])
+    C = camera_position_from_spherical(torch.tensor([0.3, 2.0, 4.0]), torch.deg2rad(polar), 2.0)
+    R = look_at(C)[:, :3, :3]
+    torch.testing.assert_close(reference_polar_deg(R), polar, atol=1e-3, rtol=0)
