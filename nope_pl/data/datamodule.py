@@ -74,6 +74,8 @@ class PairDataModule(pl.LightningDataModule):
         max_train_objects: int | None = None,
     ) -> None:
         super().__init__()
+        # stored in checkpoints: `pose` reads the training image size from there
+        self.save_hyperparameters(ignore=["augment"])
         self.root = Path(root)
         self.render = render
         self.image_size = image_size
