@@ -130,7 +130,7 @@ class TemplateBank:
 
     R_templates: Tensor  # (B, N, 3, 3)
     latents: Tensor  # (B, N, c, h, w) float32
-    directions: Tensor  # (N, 3) or (B, N, 3) unit, centre -> template camera
+    directions: Tensor  # (N, 3) shared, or (B, N, 3); unit, centre -> template camera
 
     def __post_init__(self) -> None:
         if self.latents.dim() != 5:
@@ -141,6 +141,8 @@ class TemplateBank:
                 f"R_templates must be (B, N, 3, 3) = {(B, N, 3, 3)}, "
                 f"got {tuple(self.R_templates.shape)}"
             )
+        if self.directions.dim() == 3 and self.directions.shape[0] == 1:
+            self.directions = self.directions[0]  # one grid for every reference
         if self.directions.shape not in ((N, 3), (B, N, 3)):
             raise ValueError(
                 f"directions must be (N, 3) or (B, N, 3) with B={B}, N={N}, "
