@@ -1,13 +1,15 @@
 """PIZZA baseline LightningModule: direct regression of ``R_query_ref`` with a geodesic loss.
 
-Wiring only: the network is :class:`nope_pl.models.pizza.PizzaNet`, the loss
+Wiring only: evaluation (symmetry-aware errors, per-split metrics, ``test`` results) is
+inherited from :class:`~nope_pl.lit.base.PoseEstimatorModule`; the network is :class:`nope_pl.models.pizza.PizzaNet`, the loss
 :func:`nope_pl.metrics.functional.geodesic_loss` (radians), the optimiser AdamW with a linear
 warm-up and an optional cosine decay. Inputs are :class:`~nope_pl.data.batch.PairBatch` images,
 so the DataModule must serve them (``serve_images: true``); appearance augmentation, when
 wanted, is the DataModule's ``augment`` (applied after transfer to the device, training only).
 
 PIZZA is a single-hypothesis regressor: :meth:`PizzaModule.predict_topk` repeats its one
-prediction K times, so its top-3 / top-5 metrics equal its top-1.
+prediction K times, so its top-3 / top-5 metrics equal its top-1. It needs no templates, so it
+has one evaluation setting (the base's ``"default"``) and ignores the ``setting`` argument.
 """
 
 from __future__ import annotations
@@ -16,10 +18,10 @@ import math
 from collections.abc import Sequence
 from typing import Literal
 
-import lightning.pytorch as pl
 import torch
 
 from nope_pl.data.batch import PairBatch
+from nope_pl.lit.base import PoseEstimatorModule, PosePrediction
 from nope_pl.metrics.functional import geodesic_error_deg, geodesic_loss
 from nope_pl.models.pizza import PizzaNet, RotationHead
 
@@ -44,7 +46,7 @@ def warmup_cosine_factor(
     return 0.5 * (1.0 + math.cos(math.pi * progress))
 
 
-class PizzaModule(pl.LightningModule):
+class PizzaModule(PoseEstimatorModule):
     """PIZZA: shared ResNet-18, concatenated features, MLP regressing ``R_query_ref``.
 
     Args:
@@ -59,6 +61,8 @@ class PizzaModule(pl.LightningModule):
         warmup_steps: optimiser steps of linear learning-rate warm-up.
         lr_schedule: ``"constant"`` after warm-up, or ``"cosine"`` decay to 0 at the end of
             training (``trainer.estimated_stepping_batches``).
+        topk / thresholds_deg / monitor_split: evaluation, see
+            :class:`~nope_pl.lit.base.PoseEstimatorModule`.
     """
 
     def __init__(
@@ -72,8 +76,11 @@ class PizzaModule(pl.LightningModule):
         betas: tuple[float, float] = (0.9, 0.999),
         warmup_steps: int = 100,
         lr_schedule: LrSchedule = "cosine",
+        topk: tuple[int, ...] = (1, 3, 5),
+        thresholds_deg: tuple[float, ...] = (15.0, 30.0),
+        monitor_split: str = "unseen",
     ) -> None:
-        super().__init__()
+        super().__init__(topk=topk, thresholds_deg=thresholds_deg, monitor_split=monitor_split)
         if lr_schedule not in ("constant", "cosine"):
             raise ValueError(f"lr_schedule must be 'constant' or 'cosine', got {lr_schedule!r}")
         self.save_hyperparameters()
@@ -97,17 +104,16 @@ class PizzaModule(pl.LightningModule):
         """(B, 3, H, W) x 2 -> (B, 3, 3) predicted ``R_query_ref``."""
         return self.net(ref_image, query_image)
 
-    def predict_topk(self, batch: PairBatch, k: int) -> tuple[torch.Tensor, torch.Tensor]:
+    def predict_topk(self, batch: PairBatch, k: int, setting: str = "default") -> PosePrediction:
         """The single regressed rotation repeated ``k`` times (so top-k == top-1 for PIZZA).
 
         Returns:
-            ``(R_topk, scores)``: (B, K, 3, 3) candidate ``R_query_ref`` and (B, K) scores, all
-            zero (one hypothesis, no ranking).
+            ``R_topk`` (B, K, 3, 3) candidate ``R_query_ref`` and ``scores`` (B, K), all zero
+            (one hypothesis, no ranking).
         """
         R_pred = self(*self._images(batch))  # (B, 3, 3)
         R_topk = R_pred.unsqueeze(1).expand(-1, k, -1, -1)  # (B, K, 3, 3)
-        scores = R_pred.new_zeros(R_pred.shape[0], k)
-        return R_topk, scores
+        return PosePrediction(R_topk=R_topk, scores=R_pred.new_zeros(R_pred.shape[0], k))
 
     def training_step(self, batch: PairBatch, batch_idx: int) -> torch.Tensor:
         R_pred = self(*self._images(batch))

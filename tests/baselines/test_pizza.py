@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import json
+
 import lightning.pytorch as pl
 import pytest
 import torch
 from torch.utils.data import DataLoader, Dataset
 
 from nope_pl.data.batch import PairBatch, collate_pairs
+from nope_pl.data.datamodule import PairDataModule
 from nope_pl.geometry import is_rotation
+from nope_pl.lit.callbacks import ResultsWriter
 from nope_pl.lit.pizza import PizzaModule, warmup_cosine_factor
 from nope_pl.models.pizza import PizzaNet
 
@@ -42,10 +46,13 @@ def test_unknown_rotation_head_is_rejected():
 def test_predict_topk_repeats_the_single_prediction(pair_batch):
     module = PizzaModule().eval()
     with torch.no_grad():
-        R_topk, scores = module.predict_topk(pair_batch, k=5)
+        prediction = module.predict_topk(pair_batch, 5, "default")
         R_top1 = module(pair_batch.ref_image, pair_batch.query_image)
-    assert R_topk.shape == (4, 5, 3, 3) and scores.shape == (4, 5)
-    torch.testing.assert_close(R_topk, R_top1.unsqueeze(1).expand(-1, 5, -1, -1))
+    assert prediction.R_topk.shape == (4, 5, 3, 3) and prediction.scores.shape == (4, 5)
+    torch.testing.assert_close(prediction.R_topk, R_top1.unsqueeze(1).expand(-1, 5, -1, -1))
+    # hence its best-of-k errors are its top-1 error for every k
+    errors = module.errors_deg(pair_batch, prediction)
+    torch.testing.assert_close(errors, errors[:, :1].expand(-1, 5))
 
 
 def test_batch_without_images_gives_a_clear_error(pair_batch):
@@ -107,3 +114,40 @@ def test_pizza_trains_and_loss_decreases(pair_batch_factory):
     assert len(losses) == 6
     assert all(torch.isfinite(torch.tensor(losses)))
     assert losses[-1] < 0.8 * losses[0], losses
+
+
+def test_fit_validate_test_on_the_datamodule_and_checkpoint_reload(fake_dataset, tmp_path):
+    pl.seed_everything(0, verbose=False)
+    dm = PairDataModule(
+        root=str(fake_dataset), image_size=32, batch_size=8, eval_batch_size=25, serve_images=True
+    )
+    module = PizzaModule(hidden_dims=(64,), lr=1e-3, warmup_steps=2)
+    trainer = pl.Trainer(
+        accelerator="cpu",
+        max_steps=4,
+        val_check_interval=4,
+        check_val_every_n_epoch=None,
+        num_sanity_val_steps=0,
+        logger=False,
+        enable_progress_bar=False,
+        enable_model_summary=False,
+        default_root_dir=tmp_path,
+        callbacks=[ResultsWriter()],
+    )
+    trainer.fit(module, dm)
+    assert set(module.last_val_results["default"]) == {"novel_instances", "unseen"}
+
+    trainer.test(module, dm)
+    results = json.loads((tmp_path / "results.json").read_text())
+    unseen = results["settings"]["default"]["unseen"]["overall"]
+    assert unseen["top1"]["count"] == 2 * 25  # 2 objects x 5 references x 5 queries
+    assert unseen["top5"] == unseen["top1"]  # one hypothesis: top-k is top-1
+
+    ckpt = tmp_path / "pizza.ckpt"
+    trainer.save_checkpoint(ckpt)
+    reloaded = PizzaModule.load_from_checkpoint(ckpt).eval()
+    batch = collate_pairs([dm.eval_dataset("unseen")[i] for i in range(5)])
+    with torch.no_grad():
+        a = module.eval().predict_topk(batch, 1).R_topk
+        b = reloaded.predict_topk(batch, 1).R_topk
+    torch.testing.assert_close(a, b, rtol=0, atol=0)
