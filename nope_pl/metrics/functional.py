@@ -138,7 +138,8 @@ def pose_error_deg(
       The axis is signed (a bottle is not symmetric upside down). For look-at cameras with no
       roll and ``a`` = object up, this is the difference of the cameras' elevations.
 
-    The axis need not be unit length; it is normalised here.
+    The axis need not be unit length; it is normalised here (a zero axis is only valid for
+    kind ``none``).
 
     Args:
         R_pred: (B, 3, 3) predicted ``R_query_ref``, or (B, K, 3, 3) for K candidates.
@@ -170,6 +171,12 @@ def pose_error_deg(
     K = R_pred.shape[1] if topk else 1
     R_pred_k = R_pred if topk else R_pred.unsqueeze(1)  # (B, K, 3, 3)
     axis_obj = torch.nn.functional.normalize(symmetry_axis.to(R_pred.dtype), dim=-1)  # (B, 3)
+    # a zero axis (allowed where the kind is "none") has no direction; use object +z there so
+    # the continuous branch, computed for every sample, never evaluates atan2(0, 0)
+    up = torch.tensor([0.0, 0.0, 1.0], dtype=axis_obj.dtype, device=axis_obj.device)
+    axis_obj = torch.where(axis_obj.abs().sum(-1, keepdim=True) > 0, axis_obj, up)
+    if B == 0:
+        return R_pred.new_zeros(R_pred.shape[:-2])
 
     # none / discrete: minimum over the group {S_k}; "none" is the group of order 1.
     discrete = symmetry_kind == _DISCRETE

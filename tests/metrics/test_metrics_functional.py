@@ -359,6 +359,26 @@ def test_pose_error_is_differentiable():
     assert torch.isfinite(R_pred.grad).all() and R_pred.grad.abs().sum() > 0
 
 
+def test_pose_error_gradient_is_finite_with_zero_axes_and_exact_hits():
+    """Samples without symmetry may carry a zero axis; exact predictions hit the non-smooth
+    minimum. Neither may put NaN into the gradient of the other samples."""
+    R_pred, R_gt, R_ref = _problem(4, seed=95)
+    R_pred = torch.cat([R_gt[:2], R_pred[2:]]).requires_grad_(True)
+    kind = torch.tensor([NONE, CONTINUOUS, NONE, DISCRETE])
+    axis = torch.tensor([[0.0, 0, 0], [0, 0, 1], [0, 0, 0], [1, 0, 0]], dtype=torch.float64)
+    err = pose_error_deg(R_pred, R_gt, R_ref, kind, axis, torch.tensor([0, 0, 0, 3]))
+    err.sum().backward()
+    assert torch.isfinite(R_pred.grad).all()
+    torch.testing.assert_close(err[:2], torch.zeros(2, dtype=torch.float64), atol=1e-6, rtol=0)
+
+
+def test_pose_error_of_an_empty_batch():
+    empty = torch.empty(0, 3, 3)
+    args = (torch.empty(0, dtype=torch.long), torch.empty(0, 3), torch.empty(0, dtype=torch.long))
+    assert pose_error_deg(empty, empty, empty, *args).shape == (0,)
+    assert pose_error_deg(torch.empty(0, 5, 3, 3), empty, empty, *args).shape == (0, 5)
+
+
 def test_pose_error_rejects_bad_input():
     R_pred, R_gt, R_ref = _problem(2, seed=100)
     sym = _symmetry_tensors(NONE, 2)
