@@ -78,13 +78,12 @@ def viewpoint_graph(directions: Tensor, neighbour_factor: float = 1.5) -> Viewpo
         d = d.unsqueeze(0)
     N = d.shape[1]
     cos = (d @ d.transpose(-1, -2)).clamp(-1.0, 1.0)  # (G, N, N)
-    eye = torch.eye(N, dtype=torch.bool, device=d.device)
-    angle = torch.rad2deg(torch.acos(cos)).masked_fill(eye, math.inf)
-    spacing = angle.amin(-1).median(-1).values  # (G,)
-    adjacent = angle < neighbour_factor * spacing[:, None, None]  # (G, N, N)
+    cos.diagonal(dim1=-2, dim2=-1).fill_(-2.0)  # a direction is not its own neighbour
+    spacing = torch.rad2deg(torch.acos(cos.amax(-1).clamp(-1.0, 1.0))).median(-1).values  # (G,)
+    threshold = torch.cos(torch.deg2rad(neighbour_factor * spacing)).clamp(-1.0, 1.0)
+    adjacent = cos > threshold[:, None, None]  # (G, N, N): angle < factor x spacing
     K = max(int(adjacent.sum(-1).max()), 1)
-    # Neighbours first (True sorts before False under descending order), then padding.
-    order = adjacent.to(torch.int8).sort(dim=-1, descending=True, stable=True).indices[..., :K]
+    order = adjacent.to(torch.uint8).topk(K, dim=-1).indices  # neighbours first, then padding
     valid = adjacent.gather(-1, order)
     own = torch.arange(N, device=d.device).view(1, N, 1).expand_as(order)
     return ViewpointGraph(d, torch.where(valid, order, own), valid, spacing)
