@@ -47,12 +47,8 @@ def _edges(graph) -> set[tuple[int, int]]:
 def test_neighbour_graph_is_the_icosphere_mesh(level, hemisphere):
     """The angle rule recovers exactly the edges of the subdivided icosahedron (its 1-ring)."""
     mesh = trimesh.creation.icosphere(subdivisions=level + 1)
-    keep = torch.ones(len(mesh.vertices), dtype=torch.bool)
-    if hemisphere == "upper":
-        keep = (
-            torch.as_tensor(mesh.vertices[:, 2] / mesh.vertices[:, 2].__abs__().max())
-            >= -EQUATOR_TOL
-        )
+    z = torch.as_tensor(mesh.vertices[:, 2] / (mesh.vertices**2).sum(1) ** 0.5)
+    keep = z >= -EQUATOR_TOL if hemisphere == "upper" else torch.ones_like(z, dtype=torch.bool)
     new_index = torch.cumsum(keep.long(), 0) - 1
     expected = {
         (int(new_index[a]), int(new_index[b]))
