@@ -66,6 +66,8 @@ def squared_l2_distances(
     Returns:
         (B, N) float32 (float64 if the inputs are) distances, >= 0.
     """
+    if reduction not in ("mean", "sum"):
+        raise ValueError(f"reduction must be 'mean' or 'sum', got {reduction!r}")
     B, D = query.shape[0], query[0].numel()
     N = templates.shape[1]
     if templates.shape[0] not in (1, B) or templates[0, 0].numel() != D:
@@ -86,12 +88,8 @@ def squared_l2_distances(
         dist = torch.baddbmm(
             (q_sq + t_sq).unsqueeze(1), q.unsqueeze(1), t.transpose(1, 2), alpha=-2.0
         ).squeeze(1)  # (B, N)
-    dist = dist.clamp_min(0.0)
-    if reduction == "mean":
-        return dist / D
-    if reduction != "sum":
-        raise ValueError(f"reduction must be 'mean' or 'sum', got {reduction!r}")
-    return dist
+    dist = dist.clamp_min(0.0)  # round-off can make ||q - t||^2 slightly negative
+    return dist / D if reduction == "mean" else dist
 
 
 def resolve_temperature(distances: Tensor, temperature: Temperature = "auto") -> Tensor:
