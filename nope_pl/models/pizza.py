@@ -107,9 +107,11 @@ class PizzaNet(nn.Module):
             query_image: (B, 3, H, W) same size.
 
         Returns:
-            (B, 3, 3) proper rotation, reference camera -> query camera.
+            (B, 3, 3) float32 proper rotation, reference camera -> query camera.
         """
-        raw = self.regress(ref_image, query_image)
+        # float32 for the conversion: under mixed precision a half-precision matrix would put
+        # ~1e-3 rounding noise into the geodesic loss near zero error.
+        raw = self.regress(ref_image, query_image).float()
         if self.rotation_head == "axis_angle":
             return axis_angle_to_rotation_matrix(raw)
         return rotation_6d_to_matrix(raw)

@@ -38,6 +38,15 @@ def test_untrained_head_starts_near_a_fixed_rotation(rotation_head):
     torch.testing.assert_close(R, torch.eye(3).expand(3, 3, 3), atol=0.05, rtol=0)
 
 
+@pytest.mark.parametrize("rotation_head", ["axis_angle", "6d"])
+def test_rotation_stays_float32_under_mixed_precision(rotation_head):
+    net = PizzaNet(rotation_head=rotation_head).eval()
+    with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16):
+        R = net(*torch.rand(2, 2, 3, 32, 32))
+    assert R.dtype == torch.float32
+    assert is_rotation(R, atol=1e-5).all()
+
+
 def test_unknown_rotation_head_is_rejected():
     with pytest.raises(ValueError, match="rotation_head"):
         PizzaNet(rotation_head="quaternion")
