@@ -1,0 +1,65 @@
+"""Inference on a user's images: preparation, NOPE and CAD-template estimators, figures.
+
+- :mod:`~nope_pl.inference.images`: load RGBA / image + mask / image + box, square crop with a
+  margin, black background, resize (``prepare_image``, ``load_image``).
+- :mod:`~nope_pl.inference.nope`: ``NopePoseEstimator`` (a trained checkpoint; templates
+  predicted from one reference).
+- :mod:`~nope_pl.inference.cad`: ``CadPoseEstimator`` (templates = encoded renders of the
+  object's mesh; absolute rotations).
+- :mod:`~nope_pl.inference.result`: ``PoseResult`` (top-k, distribution, ambiguity, frames,
+  ``pose.json``).
+- :mod:`~nope_pl.inference.figures` / :mod:`~nope_pl.inference.visual_check`: ``pose.png`` and
+  the render at the predicted pose.
+
+``python -m nope_pl pose`` (:mod:`nope_pl.pose_cli`) is the command-line front end.
+"""
+
+from nope_pl.inference.cad import (
+    CadPoseEstimator,
+    CadTemplates,
+    load_mesh,
+    render_at_rotation,
+    render_cad_templates,
+)
+from nope_pl.inference.figures import save_result_figure
+from nope_pl.inference.images import (
+    DEFAULT_MARGIN,
+    InputError,
+    PreparedImage,
+    bbox_from_mask,
+    load_image,
+    parse_bbox,
+    prepare_image,
+    read_image,
+    read_mask,
+    square_crop_box,
+)
+from nope_pl.inference.nope import NopePoseEstimator, ReferenceBank, checkpoint_image_size
+from nope_pl.inference.result import GroundTruth, PoseResult
+from nope_pl.inference.visual_check import render_at_prediction, save_visual_check
+
+__all__ = [
+    "DEFAULT_MARGIN",
+    "CadPoseEstimator",
+    "CadTemplates",
+    "GroundTruth",
+    "InputError",
+    "NopePoseEstimator",
+    "PoseResult",
+    "PreparedImage",
+    "ReferenceBank",
+    "bbox_from_mask",
+    "checkpoint_image_size",
+    "load_image",
+    "load_mesh",
+    "parse_bbox",
+    "prepare_image",
+    "read_image",
+    "read_mask",
+    "render_at_prediction",
+    "render_at_rotation",
+    "render_cad_templates",
+    "save_result_figure",
+    "save_visual_check",
+    "square_crop_box",
+]

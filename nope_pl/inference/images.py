@@ -1,0 +1,284 @@
+"""A user's image -> the model's input: object mask, square crop with a margin, black background.
+
+Three ways to say where the object is, in order of precedence for the mask:
+
+1. an explicit mask (a separate file or array, non-zero = object),
+2. the image's alpha channel (RGBA),
+3. a bounding box (the box itself becomes the mask),
+4. none of these: non-black pixels (a render on a black background, the rule of
+   :func:`nope_pl.data.dataset.load_rgba`).
+
+The square crop is centred on the bounding box (given, or that of the mask); its side is the box's
+longer side times ``1 + 2 * margin``. Where the square leaves the image it is padded with black.
+The pixels are composited over black with the mask (as the training images are, see
+:func:`nope_pl.data.dataset.rgba_to_tensors`) and resized to the model's square input size.
+
+Default margin: dataset renders place the object so that its bounding sphere spans 90% of the
+image; over rendered views of the procedural categories the object's longer bounding-box side
+spans a median of ~68% of the image (10th-90th percentile 47-85%). ``DEFAULT_MARGIN = 0.22``
+gives a fill of ``1 / 1.44 = 69%``, so a user's crop is framed like a typical training image.
+
+Boxes are ``(x_min, y_min, x_max, y_max)`` in pixels, max exclusive (a box of the whole W x H
+image is ``(0, 0, W, H)``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+import torch
+
+__all__ = [
+    "DEFAULT_MARGIN",
+    "BBox",
+    "InputError",
+    "PreparedImage",
+    "bbox_from_mask",
+    "load_image",
+    "parse_bbox",
+    "prepare_image",
+    "read_image",
+    "read_mask",
+    "square_crop_box",
+]
+
+#: Extra context on each side of the object's box, as a fraction of the box's longer side.
+DEFAULT_MARGIN = 0.22
+
+BBox = tuple[int, int, int, int]  # (x_min, y_min, x_max, y_max) pixels, max exclusive
+
+
+class InputError(ValueError):
+    """An input image, mask, box or pose is unusable; the message names the file or argument."""
+
+
+@dataclass
+class PreparedImage:
+    """One image cropped and resized for the model."""
+
+    image: torch.Tensor  # (3, S, S) RGB in [0, 1], composited over black
+    mask: torch.Tensor  # (1, S, S) float {0, 1}
+    bbox: BBox  # object box in the source image
+    crop_box: BBox  # square crop in the source image (may extend past its border)
+    source_size: tuple[int, int]  # (W, H) of the source image
+    source: str  # file name or description, for messages and pose.json
+
+    @property
+    def image_size(self) -> int:
+        return self.image.shape[-1]
+
+
+def _to_uint8(image: np.ndarray) -> np.ndarray:
+    if image.dtype == np.uint8:
+        return image
+    if np.issubdtype(image.dtype, np.integer):
+        return (image / np.iinfo(image.dtype).max * 255).round().astype(np.uint8)
+    return (np.clip(image, 0.0, 1.0) * 255).round().astype(np.uint8)
+
+
+def read_image(path: str | Path, name: str = "image") -> np.ndarray:
+    """Read an image file as (H, W, 3) RGB or (H, W, 4) RGBA uint8.
+
+    Args:
+        path: any format OpenCV reads (PNG, JPEG, ...); 16-bit images are scaled to 8 bits.
+        name: the argument the path came from (e.g. ``--ref``), used in error messages.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{name} {path}: file not found")
+    image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if image is None:
+        raise InputError(f"{name} {path}: not a readable image")
+    image = _to_uint8(image)
+    if image.ndim == 2:
+        return cv2.cvtColor(image, cv2.COLOR_GRAY2RGB)
+    if image.shape[2] == 4:
+        return cv2.cvtColor(image, cv2.COLOR_BGRA2RGBA)
+    return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
+
+
+def read_mask(path: str | Path, name: str = "mask") -> np.ndarray:
+    """Read a mask file as (H, W) bool: the alpha channel of an RGBA file, else any channel > 127."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{name} {path}: file not found")
+    mask = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if mask is None:
+        raise InputError(f"{name} {path}: not a readable image")
+    mask = _to_uint8(mask)
+    if mask.ndim == 3:
+        mask = mask[..., 3] if mask.shape[2] == 4 else mask.max(axis=2)
+    return mask > 127
+
+
+def parse_bbox(value: str | Sequence[float], name: str = "bbox") -> BBox:
+    """``"x_min,y_min,x_max,y_max"`` (or a sequence of 4 numbers) -> integer box (rounded)."""
+    parts = value.replace(" ", "").split(",") if isinstance(value, str) else list(value)
+    try:
+        numbers = [float(p) for p in parts]
+    except ValueError:
+        numbers = []
+    if len(numbers) != 4 or not all(np.isfinite(numbers)):
+        raise InputError(f"{name} {value!r}: expected four numbers x_min,y_min,x_max,y_max")
+    x0, y0, x1, y1 = (int(round(v)) for v in numbers)
+    if x1 <= x0 or y1 <= y0:
+        raise InputError(f"{name} {value!r}: empty box (need x_max > x_min and y_max > y_min)")
+    return x0, y0, x1, y1
+
+
+def bbox_from_mask(mask: np.ndarray) -> BBox | None:
+    """Tight box (max exclusive) of the True pixels of an (H, W) mask; None when it is empty."""
+    ys, xs = np.nonzero(mask)
+    if len(xs) == 0:
+        return None
+    return int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1
+
+
+def square_crop_box(bbox: BBox, margin: float = DEFAULT_MARGIN) -> BBox:
+    """Square box centred on ``bbox``, side = longer side of ``bbox`` x ``(1 + 2 * margin)``."""
+    x0, y0, x1, y1 = bbox
+    side = max(1, int(round(max(x1 - x0, y1 - y0) * (1 + 2 * margin))))
+    left = int(round((x0 + x1 - side) / 2))
+    top = int(round((y0 + y1 - side) / 2))
+    return left, top, left + side, top + side
+
+
+def _crop_padded(array: np.ndarray, box: BBox) -> np.ndarray:
+    """``array[y0:y1, x0:x1]`` with zeros where the box leaves the array."""
+    H, W = array.shape[:2]
+    x0, y0, x1, y1 = box
+    out = np.zeros((y1 - y0, x1 - x0, *array.shape[2:]), dtype=array.dtype)
+    sx0, sy0, sx1, sy1 = max(x0, 0), max(y0, 0), min(x1, W), min(y1, H)
+    if sx1 > sx0 and sy1 > sy0:
+        out[sy0 - y0 : sy1 - y0, sx0 - x0 : sx1 - x0] = array[sy0:sy1, sx0:sx1]
+    return out
+
+
+def _resize(array: np.ndarray, size: int) -> np.ndarray:
+    if array.shape[0] == size:
+        return array
+    interp = cv2.INTER_AREA if array.shape[0] > size else cv2.INTER_LINEAR
+    return cv2.resize(array, (size, size), interpolation=interp)
+
+
+def prepare_image(
+    image: np.ndarray,
+    image_size: int,
+    mask: np.ndarray | None = None,
+    bbox: BBox | Sequence[float] | str | None = None,
+    margin: float = DEFAULT_MARGIN,
+    name: str = "image",
+    mask_name: str = "mask",
+    bbox_name: str = "bbox",
+) -> PreparedImage:
+    """Crop a square around the object, composite it over black, resize to ``image_size``.
+
+    Args:
+        image: (H, W, 3) RGB or (H, W, 4) RGBA, uint8 or float in [0, 1].
+        image_size: side S of the model's square input.
+        mask: (H, W) object mask (bool, or numbers: non-zero = object); overrides the alpha.
+        bbox: object box (see the module docstring); default the box of the mask.
+        margin: context on each side of the box, as a fraction of its longer side.
+        name, mask_name, bbox_name: how error messages name the image, mask and box.
+
+    Returns:
+        :class:`PreparedImage` with ``image`` (3, S, S) and ``mask`` (1, S, S).
+    """
+    image = np.asarray(image)
+    if image.ndim != 3 or image.shape[2] not in (3, 4):
+        raise InputError(f"{name}: expected an (H, W, 3) or (H, W, 4) image, got {image.shape}")
+    if image_size < 1:
+        raise ValueError(f"image_size must be positive, got {image_size}")
+    H, W = image.shape[:2]
+    rgb = _to_uint8(image[..., :3]).astype(np.float32) / 255.0
+    if bbox is not None and not isinstance(bbox, tuple):
+        bbox = parse_bbox(bbox, bbox_name)
+    if bbox is not None:
+        bbox = tuple(int(v) for v in bbox)
+        x0, y0, x1, y1 = bbox
+        if x1 <= x0 or y1 <= y0:
+            raise InputError(f"{bbox_name} {bbox}: empty box")
+        if x0 < 0 or y0 < 0 or x1 > W or y1 > H:
+            raise InputError(
+                f"{bbox_name} {bbox}: outside the image {name} of size {W}x{H} "
+                f"(need 0 <= x_min < x_max <= {W} and 0 <= y_min < y_max <= {H})"
+            )
+    if mask is not None:
+        mask = np.asarray(mask)
+        if mask.shape[:2] != (H, W):
+            raise InputError(
+                f"{mask_name}: mask size {mask.shape[1]}x{mask.shape[0]} does not match the "
+                f"image {name} size {W}x{H}"
+            )
+        alpha = _mask_to_alpha(mask)
+        what = mask_name
+    elif image.shape[2] == 4:
+        alpha = _to_uint8(image[..., 3]).astype(np.float32) / 255.0
+        what = f"{name} (alpha channel)"
+    elif bbox is not None:
+        alpha = np.zeros((H, W), np.float32)
+        alpha[bbox[1] : bbox[3], bbox[0] : bbox[2]] = 1.0
+        what = bbox_name
+    else:
+        alpha = (rgb.max(axis=2) > 0).astype(np.float32)
+        what = f"{name} (non-black pixels; no alpha, mask or box given)"
+    if bbox is None:
+        bbox = bbox_from_mask(alpha > 0.5)
+        if bbox is None:
+            raise InputError(f"{what}: the object mask is empty (no object pixel)")
+    elif not (alpha[bbox[1] : bbox[3], bbox[0] : bbox[2]] > 0.5).any():
+        raise InputError(f"{what}: the object mask is empty inside {bbox_name} {bbox}")
+    crop_box = square_crop_box(bbox, margin)
+    premultiplied = np.dstack([rgb * alpha[..., None], alpha])  # composite over black
+    crop = _resize(_crop_padded(premultiplied, crop_box), image_size)  # (S, S, 4)
+    t = torch.from_numpy(np.ascontiguousarray(crop)).permute(2, 0, 1).float()
+    return PreparedImage(
+        image=t[:3].clamp(0.0, 1.0),
+        mask=(t[3:4] > 0.5).float(),
+        bbox=bbox,
+        crop_box=crop_box,
+        source_size=(W, H),
+        source=name,
+    )
+
+
+def _mask_to_alpha(mask: np.ndarray) -> np.ndarray:
+    """(H, W) float {0, 1}: bool as is, integers > 127 (or > 0 for 0/1 masks), floats > 0.5."""
+    if mask.dtype == bool:
+        return mask.astype(np.float32)
+    if np.issubdtype(mask.dtype, np.integer):
+        return (mask > (127 if mask.max() > 1 else 0)).astype(np.float32)
+    return (mask > 0.5).astype(np.float32)
+
+
+def load_image(
+    path: str | Path,
+    image_size: int,
+    mask_path: str | Path | None = None,
+    bbox: BBox | Sequence[float] | str | None = None,
+    margin: float = DEFAULT_MARGIN,
+    name: str = "image",
+) -> PreparedImage:
+    """:func:`prepare_image` on files: an image (RGBA, or RGB with a mask file and/or a box).
+
+    Error messages name the file and the argument (``name``, ``name-mask``, ``name-bbox``):
+    with ``name="--ref"`` a bad mask is reported as ``--ref-mask <file>: ...``.
+    """
+    image = read_image(path, name)
+    mask = None if mask_path is None else read_mask(mask_path, f"{name}-mask")
+    prepared = prepare_image(
+        image,
+        image_size,
+        mask=mask,
+        bbox=bbox,
+        margin=margin,
+        name=f"{name} {Path(path)}",
+        mask_name=f"{name}-mask {mask_path}",
+        bbox_name=f"{name}-bbox",
+    )
+    prepared.source = str(path)
+    return prepared

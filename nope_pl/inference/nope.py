@@ -1,0 +1,209 @@
+"""NOPE on a user's images: templates predicted from one reference, matched with a query.
+
+The reference of a user's photo has no known pose, so by default the templates are placed from
+the reference camera alone (:func:`nope_pl.retrieval.reference_frame_templates`): the full
+icosphere of viewing directions, upright w.r.t. the reference image. Knowing the reference's
+elevation (``ref_polar_deg = 90 - elevation``) restores the benchmark's upper hemisphere; knowing
+its full pose (a dataset record) gives the benchmark templates themselves.
+
+Typical use::
+
+    est = NopePoseEstimator.from_checkpoint("best.ckpt")
+    ref = est.load("ref.png")                      # RGBA; or mask_path= / bbox=
+    bank = est.reference_bank(ref)                 # the U-Net runs once per reference
+    result = est.match(bank, est.load("query.png"))
+    result.R_query_ref                             # (3, 3), reference camera -> query camera
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import torch
+from torch import Tensor
+
+from nope_pl.geometry import assumed_reference_rotation
+from nope_pl.inference.images import DEFAULT_MARGIN, BBox, InputError, PreparedImage, load_image
+from nope_pl.inference.result import PoseResult, RefPoseSource
+from nope_pl.retrieval import (
+    TemplateBank,
+    benchmark_templates,
+    build_template_bank,
+    match,
+    reference_frame_templates,
+)
+
+__all__ = ["NopePoseEstimator", "ReferenceBank", "checkpoint_image_size"]
+
+
+def checkpoint_image_size(ckpt: dict) -> int | None:
+    """Training image size stored in a checkpoint by ``PairDataModule`` (None if absent)."""
+    size = (ckpt.get("datamodule_hyper_parameters") or {}).get("image_size")
+    return None if size is None else int(size)
+
+
+@dataclass
+class ReferenceBank:
+    """Template latents predicted from one reference image, with how they were placed."""
+
+    bank: TemplateBank  # B = 1; R_templates are candidate R_query_ref
+    directions: Tensor  # (N, 3) template camera directions, object frame
+    template_setting: str  # benchmark | reference_frame | reference_frame_hint
+    R_ref: Tensor  # (3, 3) known or assumed object -> reference camera
+    ref_pose_source: RefPoseSource  # "known" or "assumed"
+    reference: PreparedImage | None = None
+
+
+class NopePoseEstimator:
+    """A trained NOPE model wired for single-image inference.
+
+    Args:
+        model: a :class:`~nope_pl.lit.nope.NopeModule` (its ``encoder`` and ``unet`` are used).
+        image_size: square input size the model was trained on.
+        level: icosphere level of the templates (2: 642 full-sphere / 337 upper-hemisphere).
+        k: number of top candidates reported.
+        temperature: softmax temperature; None uses the model's (``"auto"`` if it has none).
+        margin: crop margin (:func:`nope_pl.inference.images.square_crop_box`).
+        device: where the model runs.
+    """
+
+    def __init__(
+        self,
+        model,
+        image_size: int,
+        level: int = 2,
+        k: int = 5,
+        temperature: float | str | None = None,
+        margin: float = DEFAULT_MARGIN,
+        device: str | torch.device = "cpu",
+    ) -> None:
+        self.device = torch.device(device)
+        self.model = model.to(self.device).eval()
+        self.image_size = int(image_size)
+        self.level, self.k, self.margin = level, k, margin
+        if temperature is None:
+            temperature = getattr(model, "temperature", None) or "auto"
+        self.temperature = temperature
+
+    @classmethod
+    def from_checkpoint(
+        cls,
+        ckpt_path: str | Path,
+        image_size: int | None = None,
+        device: str | torch.device = "cpu",
+        encoder: str | None = None,
+        **kwargs,
+    ) -> NopePoseEstimator:
+        """Load a ``NopeModule`` checkpoint; ``image_size`` defaults to the training one.
+
+        Args:
+            encoder: override the encoder source stored in the checkpoint (e.g. ``"embedded"``
+                or a directory) when the original path no longer exists; the weights come from
+                the checkpoint either way.
+        """
+        from nope_pl.lit.nope import NopeModule
+
+        ckpt_path = Path(ckpt_path)
+        if not ckpt_path.is_file():
+            raise InputError(f"--ckpt {ckpt_path}: checkpoint not found")
+        try:
+            ckpt = torch.load(ckpt_path, map_location="cpu", weights_only=False)
+        except Exception as e:  # a truncated or foreign file
+            raise InputError(f"--ckpt {ckpt_path}: not a readable checkpoint ({e})") from e
+        stored = checkpoint_image_size(ckpt)
+        if image_size is None:
+            image_size = stored
+        if image_size is None:
+            raise InputError(
+                f"--ckpt {ckpt_path}: the checkpoint does not record the training image size "
+                "(no PairDataModule hyper-parameters); pass --image-size"
+            )
+        overrides = {"encoder": encoder} if encoder is not None else {}
+        try:
+            model = NopeModule.load_from_checkpoint(ckpt_path, map_location="cpu", **overrides)
+        except FileNotFoundError as e:
+            raise InputError(
+                f"--ckpt {ckpt_path}: {e} (pass --encoder to point at the encoder)"
+            ) from e
+        return cls(model, image_size, device=device, **kwargs)
+
+    # ---------------------------------------------------------------- inputs
+    def load(
+        self,
+        path: str | Path,
+        mask_path: str | Path | None = None,
+        bbox: BBox | str | None = None,
+        name: str = "image",
+    ) -> PreparedImage:
+        """Read, crop and resize an image file for this model."""
+        return load_image(path, self.image_size, mask_path, bbox, self.margin, name)
+
+    @torch.no_grad()
+    def encode(self, images: Tensor) -> Tensor:
+        """(B, 3, S, S) or (3, S, S) images in [0, 1] -> (B, c, h, w) latents."""
+        if images.dim() == 3:
+            images = images.unsqueeze(0)
+        return self.model.encoder.encode(images.to(self.device))
+
+    # ---------------------------------------------------------------- templates
+    def reference_bank(
+        self,
+        reference: PreparedImage,
+        R_ref: Tensor | None = None,
+        ref_polar_deg: float | None = None,
+    ) -> ReferenceBank:
+        """Predict the template latents of one reference (the expensive step: once per reference).
+
+        Args:
+            reference: the prepared reference image.
+            R_ref: (3, 3) object -> reference camera when KNOWN (benchmark templates).
+            ref_polar_deg: the reference camera's polar angle (90 - elevation, degrees) when
+                only that is known; ignored when ``R_ref`` is given.
+        """
+        if R_ref is not None:
+            R_ref = R_ref.float()
+            templates = benchmark_templates(R_ref, self.level)
+            setting, source = "benchmark", "known"
+        else:
+            templates = reference_frame_templates(self.level, ref_polar_deg)
+            setting = "reference_frame" if ref_polar_deg is None else "reference_frame_hint"
+            R_ref = assumed_reference_rotation(90.0 if ref_polar_deg is None else ref_polar_deg)
+            source = "assumed"
+        ref_latent = self.encode(reference.image)
+        bank = build_template_bank(
+            self.model.unet,
+            ref_latent,
+            templates.R_templates.to(self.device),
+            templates.directions.to(self.device),
+            chunk_size=getattr(self.model, "chunk_size", 1024),
+            dtype=getattr(self.model, "bank_dtype", None),
+        )
+        return ReferenceBank(bank, templates.directions, setting, R_ref, source, reference)
+
+    def match(self, ref_bank: ReferenceBank, query: PreparedImage | Tensor) -> PoseResult:
+        """Match one query (prepared image, or (3, S, S) tensor) against a reference's bank."""
+        image = query.image if isinstance(query, PreparedImage) else query
+        result = match(self.encode(image), ref_bank.bank, k=self.k, temperature=self.temperature)
+        return PoseResult.from_match(
+            result,
+            0,
+            mode="nope",
+            template_setting=ref_bank.template_setting,
+            template_level=self.level,
+            frame="relative",
+            candidates=ref_bank.bank.R_templates[0],
+            directions=ref_bank.directions,
+            R_ref=ref_bank.R_ref,
+            ref_pose_source=ref_bank.ref_pose_source,
+        )
+
+    def estimate(
+        self,
+        reference: PreparedImage,
+        query: PreparedImage,
+        R_ref: Tensor | None = None,
+        ref_polar_deg: float | None = None,
+    ) -> PoseResult:
+        """:meth:`reference_bank` then :meth:`match`, for a single pair."""
+        return self.match(self.reference_bank(reference, R_ref, ref_polar_deg), query)
