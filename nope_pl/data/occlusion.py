@@ -223,13 +223,13 @@ class GaussianNoiseOcclusion(nn.Module):
         """Occlude ``image``.
 
         Args:
-            image: (B, 3, H, W) RGB in [0, 1].
+            image: (B, C, H, W) in [0, 1] (RGB: C = 3).
             mask: (B, 1, H, W) object mask of ``image``.
             sample_ids: (B,) integer id per image (see :func:`occlusion_sample_ids`).
             return_occluder: also return the (B, 1, H, W) bool occluder mask.
 
         Returns:
-            (B, 3, H, W) occluded image (a new tensor), and the occluder mask if asked.
+            (B, C, H, W) occluded image (a new tensor), and the occluder mask if asked.
         """
         if (
             image.dim() != 4

@@ -128,7 +128,7 @@ def test_pizza_trains_and_loss_decreases(pair_batch_factory):
 def test_fit_validate_test_on_the_datamodule_and_checkpoint_reload(fake_dataset, tmp_path):
     pl.seed_everything(0, verbose=False)
     dm = PairDataModule(
-        root=str(fake_dataset), image_size=32, batch_size=8, eval_batch_size=25, serve_images=True
+        root=str(fake_dataset), image_size=16, batch_size=8, eval_batch_size=25, serve_images=True
     )
     module = PizzaModule(hidden_dims=(64,), lr=1e-3, warmup_steps=2)
     trainer = pl.Trainer(
