@@ -18,7 +18,10 @@ from torch import nn
 from nope_pl.data.batch import PairBatch
 from nope_pl.metrics import PoseErrorMetric, PoseErrorResult, pose_error_deg
 
-__all__ = ["PosePrediction", "PoseEstimatorModule"]
+__all__ = ["PosePrediction", "PoseEstimatorModule", "load_pose_estimator"]
+
+#: checkpoint key naming the LightningModule class, so tools can reload any estimator
+CLASS_KEY = "nope_pl_class"
 
 
 @dataclass
@@ -65,6 +68,9 @@ class PoseEstimatorModule(pl.LightningModule):
         return ["default"]
 
     # ------------------------------------------------------------------ wiring
+    def on_save_checkpoint(self, checkpoint: dict) -> None:
+        checkpoint[CLASS_KEY] = f"{type(self).__module__}:{type(self).__qualname__}"
+
     def setup(self, stage: str) -> None:
         dm = self.trainer.datamodule if self._trainer is not None else None
         if dm is None or not hasattr(dm, "eval_splits"):
@@ -173,3 +179,20 @@ class PoseEstimatorModule(pl.LightningModule):
         for name, value in (prediction.extras or {}).items():
             record[name] = value
         return {k: (v.detach().cpu() if isinstance(v, torch.Tensor) else v) for k, v in record.items()}
+
+
+def load_pose_estimator(path: str, map_location: str | torch.device = "cpu") -> PoseEstimatorModule:
+    """Reload any estimator (NOPE, PIZZA, ...) from its checkpoint, in eval mode."""
+    import importlib
+    from pathlib import Path
+
+    if not Path(path).is_file():
+        raise FileNotFoundError(f"checkpoint {path}: no such file")
+    checkpoint = torch.load(path, map_location="cpu", weights_only=False)
+    target = checkpoint.get(CLASS_KEY)
+    if target is None:
+        raise ValueError(f"checkpoint {path}: not written by a nope_pl estimator (no {CLASS_KEY!r})")
+    module_name, class_name = target.split(":")
+    cls = getattr(importlib.import_module(module_name), class_name)
+    model = cls.load_from_checkpoint(path, map_location=map_location)
+    return model.eval()

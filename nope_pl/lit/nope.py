@@ -19,7 +19,7 @@ from nope_pl.data.batch import PairBatch
 from nope_pl.lit.base import PoseEstimatorModule, PosePrediction
 from nope_pl.models.encoder import FrozenEncoder
 from nope_pl.models.unet import PoseConditionedUNet, UNetConfig
-from nope_pl.retrieval.estimate import estimate_poses
+from nope_pl.retrieval.estimate import ReferenceBanks, build_reference_banks, match_pairs
 from nope_pl.retrieval import (
     TemplateSet,
     benchmark_templates,
@@ -187,15 +187,31 @@ class NopeModule(PoseEstimatorModule):
             return TemplateSet(R, per_hint[polar[0]].directions)
         raise ValueError(f"unknown template setting {setting!r}")
 
-    def predict_topk(self, batch: PairBatch, k: int, setting: str) -> PosePrediction:
-        ref, query = self.latents(batch)
-        templates = self.templates(batch, setting, self._template_level())
+    def reference_banks(self, batch: PairBatch, ref_latent: torch.Tensor, setting: str) -> ReferenceBanks:
+        """Template banks of the batch's distinct references, memoised for the last batch.
+
+        A sweep evaluates the same references against many variants of the queries (e.g.
+        occlusion ratios): the banks, the expensive part, are then predicted once. The memo is
+        keyed by the identity of the reference latent tensor (held, so never recycled).
+        """
+        level = self._template_level()
+        key = (setting, level)
+        memo = getattr(self, "_bank_memo", None)
+        if memo is not None and memo[0] is ref_latent and memo[1] == key:
+            return memo[2]
+        templates = self.templates(batch, setting, level)
         # pairs of one batch come from one split: (object, reference view) identifies a reference
         ref_key = batch.object_idx * 100 + batch.view_idx[:, 0]
-        result = estimate_poses(
-            self.unet, ref, query, templates, group_key=ref_key, k=k,
-            temperature=self.temperature, chunk_size=self.chunk_size, dtype=self.bank_dtype,
+        banks = build_reference_banks(
+            self.unet, ref_latent, templates, ref_key, self.chunk_size, self.bank_dtype
         )
+        self._bank_memo = (ref_latent, key, banks)
+        return banks
+
+    def predict_topk(self, batch: PairBatch, k: int, setting: str) -> PosePrediction:
+        ref, query = self.latents(batch)
+        banks = self.reference_banks(batch, ref, setting)
+        result = match_pairs(banks, query, k, "auto" if self.temperature is None else self.temperature)
         return PosePrediction(
             R_topk=result.topk_R,
             scores=result.topk_log_prob,

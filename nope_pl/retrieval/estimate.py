@@ -12,10 +12,10 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor
 
-from nope_pl.retrieval.bank import TemplateSet, UNetCallable, build_template_bank
+from nope_pl.retrieval.bank import TemplateBank, TemplateSet, UNetCallable, build_template_bank
 from nope_pl.retrieval.matching import Temperature, match
 
-__all__ = ["PoseEstimate", "estimate_poses"]
+__all__ = ["PoseEstimate", "ReferenceBanks", "build_reference_banks", "estimate_poses", "match_pairs"]
 
 
 @dataclass
@@ -28,6 +28,65 @@ class PoseEstimate:
     num_modes: Tensor  # (B,) long
 
 
+@dataclass
+class ReferenceBanks:
+    """Template banks of the distinct references of a batch of pairs."""
+
+    bank: TemplateBank  # (U, N, ...) one bank per distinct reference
+    inverse: Tensor  # (B,) long: pair -> its reference's bank
+
+
+def build_reference_banks(
+    unet: UNetCallable,
+    ref_latent: Tensor,
+    templates: TemplateSet,
+    group_key: Tensor | None = None,
+    chunk_size: int | None = 1024,
+    dtype: torch.dtype | None = None,
+) -> ReferenceBanks:
+    """Predict the templates of each distinct reference once (see :func:`estimate_poses`)."""
+    B = ref_latent.shape[0]
+    if group_key is None:
+        group_key = torch.arange(B, device=ref_latent.device)
+    keys, inverse = torch.unique(group_key, return_inverse=True)  # (U,), (B,)
+    first = torch.full((len(keys),), B, dtype=torch.long, device=inverse.device)
+    first = first.scatter_reduce(0, inverse, torch.arange(B, device=inverse.device), "amin")
+    R = templates.R_templates
+    R_unique = R[first] if R.dim() == 4 else R
+    bank = build_template_bank(
+        unet, ref_latent[first], R_unique, templates.directions, chunk_size=chunk_size, dtype=dtype
+    )
+    return ReferenceBanks(bank, inverse)
+
+
+def match_pairs(
+    banks: ReferenceBanks, query_latent: Tensor, k: int = 5, temperature: Temperature = "auto"
+) -> PoseEstimate:
+    """Match each query (B, c, h, w) against the bank of its own reference."""
+    B, N = query_latent.shape[0], banks.bank.num_templates
+    K = min(k, N)
+    out = {
+        "topk_R": query_latent.new_zeros((B, K, 3, 3)),
+        "topk_log_prob": query_latent.new_zeros((B, K)),
+        "prob": query_latent.new_zeros((B, N)),
+        "pred_idx": torch.zeros(B, dtype=torch.long, device=query_latent.device),
+        "entropy": query_latent.new_zeros((B,)),
+        "num_modes": torch.zeros(B, dtype=torch.long, device=query_latent.device),
+    }
+    for u in range(banks.bank.batch_size):
+        idx = (banks.inverse == u).nonzero().squeeze(1)
+        if len(idx) == 0:
+            continue
+        result = match(query_latent[idx], banks.bank.select(u), k=K, temperature=temperature)
+        out["topk_R"][idx] = result.topk_R.to(out["topk_R"])
+        out["topk_log_prob"][idx] = result.log_prob.gather(1, result.topk_idx).to(out["topk_log_prob"])
+        out["prob"][idx] = result.prob.to(out["prob"])
+        out["pred_idx"][idx] = result.pred_idx.to(out["pred_idx"].device)
+        out["entropy"][idx] = result.ambiguity.entropy.to(out["entropy"])
+        out["num_modes"][idx] = result.ambiguity.num_modes.to(out["num_modes"].device)
+    return PoseEstimate(**out)
+
+
 def estimate_poses(
     unet: UNetCallable,
     ref_latent: Tensor,
@@ -35,7 +94,7 @@ def estimate_poses(
     templates: TemplateSet,
     group_key: Tensor | None = None,
     k: int = 5,
-    temperature: Temperature | None = "auto",
+    temperature: Temperature = "auto",
     chunk_size: int | None = 1024,
     dtype: torch.dtype | None = None,
 ) -> PoseEstimate:
@@ -49,35 +108,5 @@ def estimate_poses(
             (N, 3) shared by all pairs (the template grid).
         group_key: (B,) equal for pairs sharing a reference (default: each pair its own).
     """
-    B = ref_latent.shape[0]
-    if group_key is None:
-        group_key = torch.arange(B, device=ref_latent.device)
-    keys, inverse = torch.unique(group_key, return_inverse=True)  # (U,), (B,)
-    first = torch.full((len(keys),), B, dtype=torch.long, device=inverse.device)
-    first = first.scatter_reduce(0, inverse, torch.arange(B, device=inverse.device), "amin")
-    R = templates.R_templates
-    R_unique = R[first] if R.dim() == 4 else R
-    bank = build_template_bank(
-        unet, ref_latent[first], R_unique, templates.directions, chunk_size=chunk_size, dtype=dtype
-    )
-    N = bank.num_templates
-    K = min(k, N)
-    out = {
-        "topk_R": query_latent.new_zeros((B, K, 3, 3)),
-        "topk_log_prob": query_latent.new_zeros((B, K)),
-        "prob": query_latent.new_zeros((B, N)),
-        "pred_idx": torch.zeros(B, dtype=torch.long, device=query_latent.device),
-        "entropy": query_latent.new_zeros((B,)),
-        "num_modes": torch.zeros(B, dtype=torch.long, device=query_latent.device),
-    }
-    for u in range(len(keys)):
-        idx = (inverse == u).nonzero().squeeze(1)
-        result = match(query_latent[idx], bank.select(u), k=K,
-                       temperature="auto" if temperature is None else temperature)
-        out["topk_R"][idx] = result.topk_R.to(out["topk_R"])
-        out["topk_log_prob"][idx] = result.log_prob.gather(1, result.topk_idx).to(out["topk_log_prob"])
-        out["prob"][idx] = result.prob.to(out["prob"])
-        out["pred_idx"][idx] = result.pred_idx
-        out["entropy"][idx] = result.ambiguity.entropy.to(out["entropy"])
-        out["num_modes"][idx] = result.ambiguity.num_modes
-    return PoseEstimate(**out)
+    banks = build_reference_banks(unet, ref_latent, templates, group_key, chunk_size, dtype)
+    return match_pairs(banks, query_latent, k, temperature)

@@ -1,0 +1,82 @@
+"""``python -m nope_pl sweep occlusion --ckpt A.ckpt [--ckpt B.ckpt ...] --ratios ...``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import torch
+
+__all__ = ["main"]
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m nope_pl sweep", description=__doc__)
+    sub = p.add_subparsers(dest="sweep", required=True)
+    o = sub.add_parser("occlusion", help="Table 2: accuracy vs Gaussian-noise occlusion of the query")
+    o.add_argument("--ckpt", action="append", required=True, help="checkpoint (repeat for several models)")
+    o.add_argument("--name", action="append", default=None, help="display name per --ckpt (default: class + file)")
+    o.add_argument("--ratios", type=float, nargs="+", default=[0.0, 0.05, 0.1, 0.15, 0.2, 0.25],
+                   help="fractions of the object's bbox area covered (0..1)")
+    o.add_argument("--split", default="unseen", help="evaluation split (default: unseen)")
+    o.add_argument("--data-root", default=None, help="dataset root (default: the checkpoint's)")
+    o.add_argument("--seed", type=int, default=0, help="occluder seed (same queries for every model)")
+    o.add_argument("--batch-size", type=int, default=125, help="pairs per batch (multiple of 25)")
+    o.add_argument("--template-level", type=int, default=None, help="NOPE template level (default: the model's test level)")
+    o.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
+    o.add_argument("--out", required=True, help="output directory")
+    return p
+
+
+def _datamodule_for(model, ckpt: str, args):
+    from nope_pl.data.datamodule import PairDataModule
+
+    saved = torch.load(ckpt, map_location="cpu", weights_only=False).get("datamodule_hyper_parameters", {})
+    root = args.data_root or saved.get("root")
+    if root is None:
+        raise SystemExit(f"--data-root is required: checkpoint {ckpt} does not record its dataset")
+    dm = PairDataModule(root=root, image_size=saved.get("image_size", 64), eval_splits=[args.split],
+                        eval_batch_size=args.batch_size, serve_images=True)
+    dm.setup("test")
+    if args.split not in dm.splits:
+        raise SystemExit(f"--split {args.split!r}: not found under {root}")
+    if hasattr(model, "encoder") and getattr(model, "use_latent_cache", False):
+        dm.attach_latents(model.encoder, device=args.device)  # references: encode once, cached
+    return dm
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    from nope_pl.lit.base import load_pose_estimator
+    from nope_pl.reporting import table_to_csv, table_to_markdown
+    from nope_pl.sweeps.occlusion import PAPER_TABLE2, run_occlusion_sweep
+    from nope_pl.viz.sweep_plot import plot_occlusion_sweep
+
+    if any(not 0.0 <= r < 1.0 for r in args.ratios):
+        raise SystemExit(f"--ratios must lie in [0, 1), got {args.ratios}")
+    if args.name is not None and len(args.name) != len(args.ckpt):
+        raise SystemExit(f"--name given {len(args.name)} times for {len(args.ckpt)} --ckpt")
+    models, datamodules = {}, {}
+    for i, ckpt in enumerate(args.ckpt):
+        model = load_pose_estimator(ckpt)
+        if args.template_level is not None and hasattr(model, "test_template_level"):
+            model.test_template_level = args.template_level
+        name = args.name[i] if args.name else f"{type(model).__name__.removesuffix('Module')} ({Path(ckpt).name})"
+        models[name] = model
+        datamodules[name] = _datamodule_for(model, ckpt, args)
+    result = run_occlusion_sweep(models, datamodules, args.split, args.ratios, args.seed, args.device)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    header, rows = result.table()
+    (out / "occlusion.json").write_text(json.dumps({**result.to_json(), "checkpoints": args.ckpt,
+                                                    "seed": args.seed, "paper": PAPER_TABLE2}, indent=2))
+    (out / "occlusion.csv").write_text(table_to_csv(header, rows))
+    md = (f"## Occlusion sweep ({args.split}, top-1, mean over categories)\n\n"
+          f"Acc30 in %, median in degrees; ratio = share of the object's bbox covered.\n\n"
+          f"{table_to_markdown(header, rows)}\n")
+    (out / "occlusion.md").write_text(md)
+    plot_occlusion_sweep(result, out / "occlusion.png", paper=PAPER_TABLE2)
+    print("\n" + md)
+    print(f"sweep written to {out}/occlusion.json, occlusion.csv, occlusion.md, occlusion.png")
+    return 0

@@ -1,0 +1,111 @@
+"""Occlusion robustness sweep (the paper's Table 2).
+
+Every model sees the SAME occluded queries: the occluder of a query image is drawn from a
+generator seeded by ``(seed, object, query view)`` (:mod:`nope_pl.data.occlusion`), whatever
+the model, batch or ratio order. References are never occluded. For NOPE the template banks
+of a batch are predicted once and reused for every ratio.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import torch
+from tqdm.auto import tqdm
+
+from nope_pl.data.datamodule import PairDataModule
+from nope_pl.data.occlusion import GaussianNoiseOcclusion, occlusion_sample_ids
+from nope_pl.lit.base import PoseEstimatorModule
+from nope_pl.metrics import PoseErrorMetric, PoseErrorResult
+
+__all__ = ["PAPER_TABLE2", "SweepResult", "run_occlusion_sweep"]
+
+#: The paper's Table 2: Acc30 (%) on unseen ShapeNet categories per occlusion ratio.
+PAPER_TABLE2 = {
+    "ratios": (0.0, 0.05, 0.10, 0.15, 0.20, 0.25),
+    "NOPE (paper)": (59.8, 54.3, 48.4, 45.1, 43.7, 40.5),
+    "PIZZA (paper)": (48.9, 44.6, 33.3, 24.5, 18.2, 14.6),
+}
+
+
+@dataclass
+class SweepResult:
+    ratios: list[float]
+    split: str
+    results: dict[str, dict[float, PoseErrorResult]]  # model name -> ratio -> result
+
+    def table(self) -> tuple[list[str], list[list]]:
+        """Header and rows: one row per model and metric (mean over categories, top-1)."""
+        header = ["model", "metric", *[f"{r:g}" for r in self.ratios]]
+        rows = []
+        for name, by_ratio in self.results.items():
+            acc = [by_ratio[r].category_mean[1].acc_pct[30.0] for r in self.ratios]
+            med = [by_ratio[r].category_mean[1].median_deg for r in self.ratios]
+            rows += [[name, "acc30", *acc], [name, "median", *med]]
+        return header, rows
+
+    def to_json(self) -> dict:
+        return {
+            "split": self.split,
+            "ratios": self.ratios,
+            "models": {
+                name: {
+                    f"{r:g}": {
+                        "acc30": res.category_mean[1].acc_pct[30.0],
+                        "acc15": res.category_mean[1].acc_pct.get(15.0),
+                        "median_deg": res.category_mean[1].median_deg,
+                        "per_category_acc30": {
+                            c: by_k[1].acc_pct[30.0] for c, by_k in res.per_category.items() if by_k[1].count
+                        },
+                    }
+                    for r, res in by_ratio.items()
+                }
+                for name, by_ratio in self.results.items()
+            },
+        }
+
+
+@torch.inference_mode()
+def evaluate_under_occlusion(
+    model: PoseEstimatorModule,
+    datamodule: PairDataModule,
+    split: str,
+    ratios: list[float],
+    seed: int = 0,
+    device: str | torch.device = "cpu",
+) -> dict[float, PoseErrorResult]:
+    """Top-1 errors of ``model`` on ``split`` for every occlusion ratio."""
+    model = model.to(device).eval()
+    categories = datamodule.split_categories(split)
+    metrics = {r: PoseErrorMetric(categories, topk=(1,), thresholds_deg=(15.0, 30.0)) for r in ratios}
+    occluders = {r: GaussianNoiseOcclusion(ratio=r, seed=seed) for r in ratios}
+    lookup = torch.tensor([categories.index(c) if c in categories else -1 for c in datamodule.category_names])
+    setting = model.eval_settings("test")[0]
+    loader = datamodule.test_dataloader()[datamodule.eval_splits.index(split)]
+    for batch in tqdm(loader, desc=f"occlusion sweep {type(model).__name__}", unit="batch"):
+        batch = batch.to(device)
+        ids = occlusion_sample_ids(batch.object_idx, batch.view_idx[:, 1])
+        for r in ratios:
+            occluded = occluders[r](batch.query_image, batch.query_mask, ids)
+            variant = dataclasses.replace(batch, query_image=occluded, query_latent=None)
+            prediction = model.predict_topk(variant, 1, setting)
+            errors = model.errors_deg(variant, prediction)
+            metrics[r].update(errors[:, :1].cpu(), lookup[batch.category_idx.cpu()])
+    return {r: m.compute() for r, m in metrics.items()}
+
+
+def run_occlusion_sweep(
+    models: dict[str, PoseEstimatorModule],
+    datamodules: dict[str, PairDataModule],
+    split: str,
+    ratios: list[float],
+    seed: int = 0,
+    device: str | torch.device = "cpu",
+) -> SweepResult:
+    """Evaluate every model on the same occluded queries of ``split``."""
+    results = {
+        name: evaluate_under_occlusion(model, datamodules[name], split, ratios, seed, device)
+        for name, model in models.items()
+    }
+    return SweepResult(list(ratios), split, results)

@@ -1,0 +1,39 @@
+"""Line plot of a robustness sweep: Acc30 vs occlusion ratio per model (the paper's Table 2)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+__all__ = ["plot_occlusion_sweep"]
+
+
+def plot_occlusion_sweep(result, path: str | Path, paper: dict | None = None) -> Path:
+    """Acc30 (left) and median error (right) vs occlusion ratio; the paper's curves dashed."""
+    fig, (ax_acc, ax_med) = plt.subplots(1, 2, figsize=(10, 4))
+    ratios_pct = [100 * r for r in result.ratios]
+    for name, by_ratio in result.results.items():
+        acc = [by_ratio[r].category_mean[1].acc_pct[30.0] for r in result.ratios]
+        med = [by_ratio[r].category_mean[1].median_deg for r in result.ratios]
+        ax_acc.plot(ratios_pct, acc, marker="o", label=name)
+        ax_med.plot(ratios_pct, med, marker="o", label=name)
+    if paper:
+        for name, values in paper.items():
+            if name != "ratios":
+                ax_acc.plot([100 * r for r in paper["ratios"]], values, "--", alpha=0.6, label=name)
+    ax_acc.set(xlabel="occluded share of the bbox (%)", ylabel="Acc30 (%)", ylim=(0, 100),
+               title=f"top-1 Acc30, {result.split}")
+    ax_med.set(xlabel="occluded share of the bbox (%)", ylabel="median error (deg)",
+               title=f"top-1 median error, {result.split}")
+    for ax in (ax_acc, ax_med):
+        ax.grid(alpha=0.3)
+    ax_acc.legend(fontsize=8)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
