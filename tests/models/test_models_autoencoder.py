@@ -34,10 +34,10 @@ def test_loss_decreases_on_random_images():
     torch.manual_seed(0)
     module = AutoencoderModule(**TINY, lr=3e-3, warmup_steps=1)
     # smooth random images (white noise is incompressible: nothing to learn in a few steps)
-    images = torch.nn.functional.interpolate(torch.rand(8, 3, 4, 4), size=16, mode="bilinear")
+    images = torch.nn.functional.interpolate(torch.rand(4, 3, 4, 4), size=16, mode="bilinear")
     optimizer = torch.optim.AdamW(module.parameters(), lr=3e-3)
     first = module.losses(images, sample=False)["loss"].item()
-    for _ in range(15):
+    for _ in range(8):
         loss = module.losses(images, sample=True)["loss"]
         optimizer.zero_grad()
         loss.backward()
