@@ -17,6 +17,7 @@
 from nope_pl.inference.cad import (
     CadPoseEstimator,
     CadTemplates,
+    PixelEncoder,
     load_mesh,
     render_at_rotation,
     render_cad_templates,
@@ -45,6 +46,7 @@ __all__ = [
     "GroundTruth",
     "InputError",
     "NopePoseEstimator",
+    "PixelEncoder",
     "PoseResult",
     "PreparedImage",
     "ReferenceBank",

@@ -37,6 +37,7 @@ __all__ = [
     "CadPoseEstimator",
     "CadTemplates",
     "ImageEncoder",
+    "PixelEncoder",
     "load_mesh",
     "render_cad_templates",
 ]
@@ -52,27 +53,38 @@ class ImageEncoder:
         raise NotImplementedError
 
 
-def load_mesh(path: str | Path, name: str = "--mesh"):
+class PixelEncoder:
+    """Downsampled pixels as "latents": a baseline encoder with nothing learned.
+
+    ``encode`` average-pools the image by ``factor`` (a 64 px image gives a 3 x 16 x 16 map,
+    the embedded encoder's latent size). Useful to check the CAD-template path without any
+    trained weights; it has no invariance to lighting or texture.
+    """
+
+    def __init__(self, factor: int = 4) -> None:
+        self.factor = factor
+
+    def encode(self, images: Tensor) -> Tensor:
+        """(B, 3, S, S) in [0, 1] -> (B, 3, S / factor, S / factor)."""
+        return torch.nn.functional.avg_pool2d(images.float(), self.factor)
+
+
+def load_mesh(path: str | Path, name: str = "--mesh", up_axis: str = "z"):
     """A mesh file (any format trimesh reads) -> normalised, coloured ``trimesh.Trimesh``.
 
-    Normalised as the dataset's objects are (bounding-box centre at the origin, diagonal 1), so
-    the benchmark camera frames it; its own axes are kept (+z is taken as up).
+    Normalised like the dataset's objects (:func:`nope_pl.render.load_mesh_file`: bounding-box
+    centre at the origin, diagonal 1, ``up_axis`` of the file turned to +z), so the benchmark
+    camera frames it. Errors name the argument ``name`` and the file.
     """
-    import trimesh
-
-    from nope_pl.render.meshes import prepare_mesh
+    from nope_pl.render import load_mesh_file
 
     path = Path(path)
     if not path.is_file():
         raise InputError(f"{name} {path}: file not found")
     try:
-        loaded = trimesh.load(str(path), process=False)
-    except Exception as e:
-        raise InputError(f"{name} {path}: not a readable mesh ({e})") from e
-    try:
-        return prepare_mesh(loaded)
-    except ValueError as e:
-        raise InputError(f"{name} {path}: {e}") from e
+        return load_mesh_file(path, up_axis)
+    except Exception as e:  # trimesh raises many kinds on a broken file
+        raise InputError(f"{name} {path}: not a usable mesh ({e})") from e
 
 
 def render_views(
