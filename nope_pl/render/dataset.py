@@ -1,0 +1,516 @@
+"""Write the benchmark dataset to disk (layout of ``docs/dataset_format.md``).
+
+Data flow: a *plan* (pure function of the arguments: which objects, with which seeds, at which
+index) -> per object, in a worker process with its own GL context: build the mesh, sample
+5 reference + 5 query cameras on the upper hemisphere and a light, render, check the views,
+write the object's folder atomically -> per split, the metadata list.
+
+Guarantees:
+
+- Deterministic: an object's images depend only on (seed, split, category, instance index,
+  image size), not on the number of workers or on interruptions.
+- Resumable: each object is written to a temporary folder and renamed into place, so an
+  existing ``images/{idx:06d}/`` is complete; re-running skips those. ``metaData_shapeNet.json``
+  is written (atomically) only once every object of the split exists.
+- Extensible: objects are interleaved across categories (idx = instance * n_categories +
+  category), so raising ``objects_per_category`` appends objects without moving the old ones.
+- Checked: a view whose object mask is (nearly) empty or touches the image border fails the
+  object with :class:`ObjectRenderError`; nothing is written for it and the run ends with a
+  :class:`DatasetRenderError` naming every failed object.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing as mp
+import os
+import shutil
+import sys
+import time
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+import torch
+
+from nope_pl.geometry import Symmetry, sample_upper_hemisphere_poses
+from nope_pl.render.categories import TRAIN_CATEGORIES, UNSEEN_CATEGORIES
+from nope_pl.render.renderer import (
+    Renderer,
+    default_camera_distance,
+    default_intrinsics,
+    live_contexts,
+    sample_light,
+)
+from nope_pl.render.sources import (
+    ObjectSource,
+    build_mesh,
+    folder_sources,
+    is_unseen_category,
+    shapenet_sources,
+    synset_of,
+)
+
+__all__ = [
+    "SPLITS",
+    "METADATA_NAME",
+    "NUM_REF_VIEWS",
+    "NUM_QUERY_VIEWS",
+    "GENERATOR_VERSION",
+    "ObjectSpec",
+    "ObjectRenderError",
+    "DatasetRenderError",
+    "plan_split",
+    "render_object",
+    "render_dataset",
+    "split_is_complete",
+]
+
+SPLITS = ("train", "novel_instances", "unseen")
+METADATA_NAME = "metaData_shapeNet.json"
+MANIFEST_NAME = "render_config.json"
+RECORD_NAME = "record.json"  # the object's metadata record, next to its images
+NUM_REF_VIEWS = 5
+NUM_QUERY_VIEWS = 5
+#: Bumped whenever generators or rendering change what a seed produces.
+GENERATOR_VERSION = 1
+#: A view fails when the object covers less than this fraction of the image.
+MIN_MASK_FRACTION = 0.002
+
+_SPLIT_CODES = {"train": 0, "novel_instances": 1, "unseen": 2}
+
+
+class ObjectRenderError(RuntimeError):
+    """One object rendered empty or out of frame."""
+
+
+class DatasetRenderError(RuntimeError):
+    """Some objects of a run failed; the others were written."""
+
+
+@dataclass(frozen=True)
+class ObjectSpec:
+    """Everything needed to render one object, independent of any other."""
+
+    split: str
+    idx: int  # index in the split's metadata list and folder name
+    category_name: str
+    obj_id: str
+    mesh_source: dict
+    view_seed: int  # cameras and light
+    symmetry: dict | None = None  # None: the mesh source knows it
+
+
+def _mix(*values: int) -> int:
+    """A stable 31-bit integer from integers (SeedSequence hashing, not Python's hash)."""
+    return int(np.random.SeedSequence([int(v) for v in values]).generate_state(1)[0] >> 1)
+
+
+def _category_code(name: str) -> int:
+    return int.from_bytes(name.encode()[:8].ljust(8, b"\0"), "little") % (2**31)
+
+
+def _split_categories(split: str, available: Iterable[str] | None = None) -> list[str]:
+    if split not in SPLITS:
+        raise ValueError(f"unknown split {split!r}; expected one of {SPLITS}")
+    if available is None:
+        return list(UNSEEN_CATEGORIES if split == "unseen" else TRAIN_CATEGORIES)
+    available = list(available)
+    if split == "unseen":
+        return [c for c in available if is_unseen_category(c)]
+    return [c for c in TRAIN_CATEGORIES if c in available]
+
+
+#: File sources: this share of a category's (shuffled) models is held out for novel_instances.
+NOVEL_HOLDOUT_FRACTION = 0.1
+
+
+def plan_split(
+    split: str,
+    objects_per_category: int,
+    seed: int = 0,
+    sources: Mapping[str, list[ObjectSource]] | None = None,
+    categories: list[str] | None = None,
+) -> list[ObjectSpec]:
+    """The objects of one split, in metadata order (instance-major, category-minor).
+
+    Procedural (``sources=None``): instance i of a category gets seed ``base + 2 i`` in
+    ``train``/``unseen`` and ``base + 2 i + 1`` in ``novel_instances``, so held-out instances
+    never repeat training ones. File sources: a category's models are shuffled once by
+    ``seed``; the last :data:`NOVEL_HOLDOUT_FRACTION` of them are held out for
+    ``novel_instances``, ``train`` draws from the others, ``unseen`` from all.
+    """
+    cats = _split_categories(split, None if sources is None else sources.keys())
+    if categories is not None:
+        cats = [c for c in cats if c in categories]
+    rows: list[tuple[int, int, str, str, dict, dict | None]] = []
+    for c_idx, name in enumerate(cats):
+        if sources is None:
+            base = _mix(seed, _category_code(name)) & ~1
+            offset = 1 if split == "novel_instances" else 0
+            for i in range(objects_per_category):
+                obj_seed = (base + 2 * i + offset) % (2**31)
+                mesh_source = {"kind": "procedural", "category_name": name, "seed": obj_seed}
+                rows.append((i, c_idx, name, f"{name}_{obj_seed}", mesh_source, None))
+            continue
+        pool = list(sources[name])
+        order = np.random.default_rng(_mix(seed, _category_code(name))).permutation(len(pool))
+        pool = [pool[k] for k in order]
+        if split != "unseen":
+            n_novel = max(1, round(NOVEL_HOLDOUT_FRACTION * len(pool))) if len(pool) > 1 else 0
+            pool = (
+                pool[len(pool) - n_novel :]
+                if split == "novel_instances"
+                else pool[: len(pool) - n_novel]
+            )
+        if len(pool) < objects_per_category:
+            print(
+                f"warning: {name}: {len(pool)} models available for {split}, "
+                f"{objects_per_category} requested",
+                file=sys.stderr,
+            )
+        for i, src in enumerate(pool[:objects_per_category]):
+            symmetry = src.symmetry.to_dict() if src.symmetry is not None else None
+            rows.append((i, c_idx, name, src.obj_id, src.mesh_source, symmetry))
+    rows.sort(key=lambda r: (r[0], r[1]))
+    return [
+        ObjectSpec(
+            split=split,
+            idx=k,
+            category_name=name,
+            obj_id=obj_id,
+            mesh_source=mesh_source,
+            view_seed=_mix(seed, _SPLIT_CODES[split], _category_code(name), i, 7),
+            symmetry=symmetry,
+        )
+        for k, (i, _, name, obj_id, mesh_source, symmetry) in enumerate(rows)
+    ]
+
+
+# --------------------------------------------------------------------------- one object
+def _diameter(vertices: np.ndarray) -> float:
+    """Largest distance between two vertices (over the convex hull's vertices)."""
+    from scipy.spatial import ConvexHull
+
+    try:
+        v = vertices[ConvexHull(vertices).vertices]
+    except Exception:  # flat or degenerate point sets
+        v = vertices
+    if len(v) > 3000:
+        v = v[np.linspace(0, len(v) - 1, 3000).astype(int)]
+    d2 = ((v[:, None, :] - v[None, :, :]) ** 2).sum(-1)
+    return float(np.sqrt(d2.max()))
+
+
+def sample_views(view_seed: int, n: int = NUM_REF_VIEWS + NUM_QUERY_VIEWS) -> torch.Tensor:
+    """(n, 4, 4) float64 benchmark cameras of an object (first refs, then queries)."""
+    g = torch.Generator().manual_seed(int(view_seed))
+    return sample_upper_hemisphere_poses(n, default_camera_distance(), generator=g)
+
+
+def check_views(mask: np.ndarray, obj_id: str) -> None:
+    """Raise :class:`ObjectRenderError` if a view (N, H, W) is empty or touches the border."""
+    H, W = mask.shape[1:]
+    for v, m in enumerate(mask):
+        if m.sum() < MIN_MASK_FRACTION * H * W:
+            raise ObjectRenderError(f"{obj_id}: view {v} is empty ({int(m.sum())} object pixels)")
+        if m[0].any() or m[-1].any() or m[:, 0].any() or m[:, -1].any():
+            raise ObjectRenderError(f"{obj_id}: view {v} touches the image border (out of frame)")
+
+
+def render_object(spec: ObjectSpec, renderer: Renderer) -> tuple[dict, np.ndarray, np.ndarray]:
+    """Render one object: (record, rgba (10, H, W, 4) uint8, T_cam_obj (10, 4, 4) float32)."""
+    mesh, known_symmetry = build_mesh(spec.mesh_source)
+    if spec.symmetry is not None:
+        symmetry = Symmetry.from_dict(spec.symmetry)
+    else:
+        symmetry = known_symmetry or Symmetry()
+    T = sample_views(spec.view_seed)
+    light = sample_light(np.random.default_rng(spec.view_seed))
+    K = default_intrinsics((renderer.width, renderer.height))
+    out = renderer.render(mesh, T, K, light=light, compute_depth=False)
+    check_views(out.mask, spec.obj_id)
+    record = {
+        "category": synset_of(spec.category_name),
+        "category_name": spec.category_name,
+        "obj_id": spec.obj_id,
+        "diameter": _diameter(np.asarray(mesh.vertices)),
+        "symmetry": symmetry.to_dict(),
+        "mesh_source": spec.mesh_source,
+    }
+    return record, out.rgba, T.numpy().astype(np.float32)
+
+
+def _write_png(path: Path, rgba: np.ndarray) -> None:
+    bgra = cv2.cvtColor(rgba, cv2.COLOR_RGBA2BGRA)
+    if not cv2.imwrite(str(path), bgra, [cv2.IMWRITE_PNG_COMPRESSION, 1]):
+        raise OSError(f"could not write {path}")
+
+
+def write_object(split_dir: Path, spec: ObjectSpec, renderer: Renderer) -> dict:
+    """Render and write ``images/{idx:06d}/`` atomically (temporary folder, then rename)."""
+    images = split_dir / "images"
+    final = images / f"{spec.idx:06d}"
+    tmp = images / f".tmp-{spec.idx:06d}-{os.getpid()}"
+    record, rgba, T = render_object(spec, renderer)
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    tmp.mkdir(parents=True)
+    for v in range(NUM_REF_VIEWS):
+        _write_png(tmp / f"{v:06d}_ref.png", rgba[v])
+    for v in range(NUM_QUERY_VIEWS):
+        _write_png(tmp / f"{v:06d}_query.png", rgba[NUM_REF_VIEWS + v])
+    K = default_intrinsics((renderer.width, renderer.height)).numpy().astype(np.float32)
+    np.savez(tmp / "poses.npz", ref=T[:NUM_REF_VIEWS], query=T[NUM_REF_VIEWS:], K=K)
+    (tmp / RECORD_NAME).write_text(json.dumps(record, indent=1))
+    os.replace(tmp, final)  # atomic: a visible object folder is always complete
+    return record
+
+
+# ------------------------------------------------------------------------------ workers
+_WORKER: dict = {}
+
+
+def _worker_init(image_size: int, samples: int) -> None:
+    # the GL context is created lazily inside the worker process (never before a fork);
+    # one thread each for torch and OpenCV: the parallelism is the worker processes
+    _WORKER["renderer"] = Renderer(image_size, samples=samples)
+    torch.set_num_threads(1)
+    cv2.setNumThreads(1)
+
+
+def _start_method() -> str:
+    """``fork`` where it is safe (Linux, no GL context in this process), else ``spawn``.
+
+    ``fork`` also works from scripts without an ``if __name__ == "__main__"`` guard, which
+    ``spawn`` needs; a process that already holds a GL context must not be forked.
+    """
+    if "fork" in mp.get_all_start_methods() and live_contexts() == 0 and sys.platform == "linux":
+        return "fork"
+    return "spawn"
+
+
+def _worker_task(args: tuple[str, ObjectSpec]) -> tuple[ObjectSpec, str | None]:
+    split_dir, spec = args
+    try:
+        write_object(Path(split_dir), spec, _WORKER["renderer"])
+        return spec, None
+    except ObjectRenderError as e:
+        return spec, str(e)
+    except Exception as e:  # a broken mesh file must not take the whole run down
+        return spec, f"{spec.obj_id}: {type(e).__name__}: {e}"
+
+
+# ------------------------------------------------------------------------------ dataset
+def _manifest(image_size: int, seed: int, source: str, source_root: str | None, samples: int):
+    return {
+        "generator_version": GENERATOR_VERSION,
+        "image_size": image_size,
+        "seed": seed,
+        "source": source,
+        "source_root": source_root,
+        "samples": samples,
+        "camera_distance": default_camera_distance(),
+        "num_ref_views": NUM_REF_VIEWS,
+        "num_query_views": NUM_QUERY_VIEWS,
+    }
+
+
+def _check_manifest(out_dir: Path, manifest: dict, overwrite: bool) -> None:
+    path = out_dir / MANIFEST_NAME
+    if path.exists() and not overwrite:
+        existing = json.loads(path.read_text())
+        if existing != manifest:
+            diff = {k: (existing.get(k), v) for k, v in manifest.items() if existing.get(k) != v}
+            raise ValueError(
+                f"{out_dir} holds a dataset rendered with other settings {diff} "
+                "(existing, requested); use another --out or --overwrite"
+            )
+    out_dir.mkdir(parents=True, exist_ok=True)
+    _atomic_write_json(path, manifest)
+
+
+def _atomic_write_json(path: Path, data) -> None:
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    tmp.write_text(json.dumps(data, indent=1))
+    os.replace(tmp, path)
+
+
+def split_is_complete(split_dir: Path, plan: list[ObjectSpec]) -> bool:
+    """Metadata present and listing exactly the planned objects, every folder present."""
+    meta = split_dir / METADATA_NAME
+    if not meta.exists():
+        return False
+    try:
+        records = json.loads(meta.read_text())
+    except json.JSONDecodeError:
+        return False
+    if [r.get("obj_id") for r in records] != [s.obj_id for s in plan]:
+        return False
+    return all((split_dir / "images" / f"{s.idx:06d}").is_dir() for s in plan)
+
+
+def _normalise_counts(objects_per_category, splits) -> dict[str, int]:
+    if isinstance(objects_per_category, int):
+        counts = {s: objects_per_category for s in splits}
+    else:
+        counts = {s: int(objects_per_category[s]) for s in splits if s in objects_per_category}
+    for s in counts:
+        if s not in SPLITS:
+            raise ValueError(f"unknown split {s!r}; expected one of {SPLITS}")
+    return counts
+
+
+def _collect_sources(source: str, source_root, categories, up_axis: str):
+    if source == "procedural":
+        return None
+    if source_root is None:
+        raise ValueError(f"--source {source} needs --source-root")
+    if source == "folder":
+        return folder_sources(source_root, categories, up_axis=up_axis)
+    if source == "shapenet":
+        return shapenet_sources(source_root, categories)
+    raise ValueError(f"unknown source {source!r}; expected procedural, folder or shapenet")
+
+
+def render_dataset(
+    out_dir: str | Path,
+    objects_per_category: int | Mapping[str, int],
+    image_size: int = 128,
+    seed: int = 0,
+    workers: int = 2,
+    splits: Iterable[str] | None = None,
+    source: str = "procedural",
+    source_root: str | Path | None = None,
+    categories: list[str] | None = None,
+    up_axis: str = "z",
+    samples: int = 4,
+    overwrite: bool = False,
+    progress: bool = True,
+    max_objects: int | None = None,
+) -> Path:
+    """Render (or complete) the benchmark dataset under ``out_dir``; returns ``out_dir``.
+
+    Args:
+        out_dir: dataset root; one folder per split is written below it.
+        objects_per_category: one count for every split, or ``{split: count}`` (splits not
+            listed are skipped unless ``splits`` names them).
+        image_size: square image side in pixels.
+        seed: the dataset seed (objects, cameras, lights).
+        workers: worker processes, each with its own GL context; 0 renders in this process.
+        splits: subset of ``train``, ``novel_instances``, ``unseen`` (default: the counted ones).
+        source: ``procedural``, ``folder`` or ``shapenet`` (``source_root`` for the last two).
+        categories: restrict to these category names.
+        up_axis: up axis of folder meshes ("z", "y" or "x").
+        samples: MSAA samples (anti-aliasing).
+        overwrite: replace a dataset rendered with different settings.
+        progress: show a progress bar.
+        max_objects: stop after rendering this many new objects (for tests of resumption).
+
+    Calling it again on a complete dataset is a fast no-op; on an interrupted one it renders
+    only the missing objects. Raises :class:`DatasetRenderError` if some objects failed.
+    """
+    out_dir = Path(out_dir)
+    if splits is None:
+        splits = SPLITS if isinstance(objects_per_category, int) else list(objects_per_category)
+    splits = [s for s in SPLITS if s in set(splits)]
+    counts = _normalise_counts(objects_per_category, splits)
+    root_str = None if source_root is None else str(Path(source_root).expanduser().resolve())
+    manifest = _manifest(image_size, seed, source, root_str, samples)
+    sources = _collect_sources(source, source_root, categories, up_axis)
+    plans = {s: plan_split(s, counts[s], seed, sources, categories) for s in splits}
+
+    if overwrite and out_dir.exists():
+        for s in splits:
+            shutil.rmtree(out_dir / s, ignore_errors=True)
+    if all(split_is_complete(out_dir / s, plans[s]) for s in splits) and not overwrite:
+        manifest_path = out_dir / MANIFEST_NAME
+        if manifest_path.exists() and json.loads(manifest_path.read_text()) == manifest:
+            return out_dir
+    _check_manifest(out_dir, manifest, overwrite)
+
+    todo: list[tuple[str, ObjectSpec]] = []
+    for s in splits:
+        images = out_dir / s / "images"
+        images.mkdir(parents=True, exist_ok=True)
+        for stale in images.glob(".tmp-*"):  # left by an interrupted run
+            shutil.rmtree(stale, ignore_errors=True)
+        todo += [
+            (str(out_dir / s), spec)
+            for spec in plans[s]
+            if not (images / f"{spec.idx:06d}").is_dir()
+        ]
+    if max_objects is not None:
+        todo = todo[:max_objects]
+
+    failures = _run(todo, image_size, samples, workers, progress)
+    if failures:
+        lines = "\n  ".join(failures[:20])
+        more = f"\n  ... and {len(failures) - 20} more" if len(failures) > 20 else ""
+        raise DatasetRenderError(
+            f"{len(failures)} object(s) failed and were not written:\n  {lines}{more}"
+        )
+    for s in splits:
+        _write_metadata(out_dir / s, plans[s])
+    return out_dir
+
+
+def _run(todo, image_size: int, samples: int, workers: int, progress: bool) -> list[str]:
+    from tqdm import tqdm
+
+    failures: list[str] = []
+    if not todo:
+        return failures
+    bar = tqdm(total=len(todo), unit="obj", desc="render", disable=not progress, smoothing=0.05)
+    if workers <= 0:
+        _worker_init(image_size, samples)
+        try:
+            for task in todo:
+                _, err = _worker_task(task)
+                if err:
+                    failures.append(err)
+                bar.update(1)
+        finally:
+            _WORKER.pop("renderer").release()
+    else:
+        ctx = mp.get_context(_start_method())
+        chunk = max(1, min(8, len(todo) // (4 * workers)))
+        with ctx.Pool(workers, initializer=_worker_init, initargs=(image_size, samples)) as pool:
+            for _, err in pool.imap_unordered(_worker_task, todo, chunksize=chunk):
+                if err:
+                    failures.append(err)
+                bar.update(1)
+    bar.close()
+    return failures
+
+
+def _write_metadata(split_dir: Path, plan: list[ObjectSpec]) -> None:
+    """Assemble ``metaData_shapeNet.json`` from the per-object records, if all exist."""
+    records = []
+    for spec in plan:
+        f = split_dir / "images" / f"{spec.idx:06d}" / RECORD_NAME
+        if not f.exists():
+            return  # incomplete (e.g. max_objects): leave no metadata behind
+        records.append(json.loads(f.read_text()))
+    _atomic_write_json(split_dir / METADATA_NAME, records)
+
+
+def describe(out_dir: str | Path) -> str:
+    """One line per split: objects and images present."""
+    out_dir = Path(out_dir)
+    lines = []
+    for s in SPLITS:
+        meta = out_dir / s / METADATA_NAME
+        if meta.exists():
+            n = len(json.loads(meta.read_text()))
+            lines.append(f"{s}: {n} objects, {n * (NUM_REF_VIEWS + NUM_QUERY_VIEWS)} images")
+    return "\n".join(lines)
+
+
+def timed_render(**kwargs) -> tuple[Path, float]:
+    """:func:`render_dataset` and its wall time in seconds (for the benchmark figures)."""
+    t0 = time.perf_counter()
+    path = render_dataset(**kwargs)
+    return path, time.perf_counter() - t0

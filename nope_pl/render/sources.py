@@ -1,0 +1,180 @@
+"""Where object meshes come from: the procedural categories, a folder of meshes, ShapeNetCore v2.
+
+Every source yields :class:`ObjectSource` entries (category, id, how to rebuild the mesh, and
+the symmetry if the source knows it) and every mesh goes through the same preparation
+(:func:`nope_pl.render.meshes.prepare_mesh`): +z up, centred on the bounding-box centre, bbox
+diagonal 1. A dataset record's ``mesh_source`` is enough to rebuild its mesh
+(:func:`load_record_mesh`).
+
+Mesh sources (``mesh_source`` dicts):
+
+- ``{"kind": "procedural", "category_name": "mug", "seed": 123}``
+- ``{"kind": "file", "path": "/abs/path/model.obj", "up_axis": "z"}``; ``up_axis`` is the axis
+  that points up in the file ("y" for ShapeNet, which is converted to the benchmark's +z).
+
+Folder layout: ``<root>/<category_name>/*.{obj,ply,glb,gltf,stl,off}``; an optional
+``<root>/<category_name>/symmetry.json`` (``Symmetry.to_dict()`` format, object frame after
+the up-axis conversion) applies to every mesh of that category.
+ShapeNetCore v2 layout: ``<root>/<synset>/<model_id>/models/model_normalized.obj`` (y up).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from nope_pl.geometry import Symmetry
+from nope_pl.render.categories import CATEGORIES, SHAPENET_SYNSETS, UNSEEN_CATEGORIES
+from nope_pl.render.meshes import prepare_mesh
+
+__all__ = [
+    "MESH_EXTENSIONS",
+    "ObjectSource",
+    "folder_sources",
+    "shapenet_sources",
+    "load_mesh_file",
+    "load_record_mesh",
+    "build_mesh",
+    "synset_of",
+]
+
+MESH_EXTENSIONS = (".obj", ".ply", ".glb", ".gltf", ".stl", ".off")
+_SYNSET_TO_NAME = {v: k for k, v in SHAPENET_SYNSETS.items()}
+# the paper evaluates ShapeNet bottles as symmetric about their up axis
+_SHAPENET_SYMMETRY = {"bottle": Symmetry("continuous", (0.0, 0.0, 1.0))}
+
+
+@dataclass(frozen=True)
+class ObjectSource:
+    """One object a source can provide (mesh not loaded yet)."""
+
+    category_name: str
+    obj_id: str
+    mesh_source: dict
+    symmetry: Symmetry | None = None  # None: the builder knows it (procedural)
+
+
+def synset_of(category_name: str) -> str:
+    """ShapeNet synset id of a category name (the name itself for non-ShapeNet categories)."""
+    return SHAPENET_SYNSETS.get(category_name, category_name)
+
+
+# up-axis conversions into the benchmark's +z-up object frame (proper rotations)
+_UP_TO_Z = {
+    "z": np.eye(3),
+    "y": np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]]),  # +y -> +z, +z -> -y
+    "x": np.array([[0.0, 0, -1], [0, 1, 0], [1, 0, 0]]),  # +x -> +z
+}
+
+
+def load_mesh_file(path: str | Path, up_axis: str = "z") -> trimesh.Trimesh:
+    """Load a mesh file (or scene), rotate ``up_axis`` to +z and normalise it."""
+    if up_axis not in _UP_TO_Z:
+        raise ValueError(f"up_axis must be one of {sorted(_UP_TO_Z)}, got {up_axis!r}")
+    loaded = trimesh.load(str(path), process=False)
+    if isinstance(loaded, trimesh.Scene):
+        loaded = loaded.copy()
+        T = np.eye(4)
+        T[:3, :3] = _UP_TO_Z[up_axis]
+        loaded.apply_transform(T)
+    elif isinstance(loaded, trimesh.Trimesh):
+        loaded = loaded.copy()
+        loaded.vertices = np.asarray(loaded.vertices) @ _UP_TO_Z[up_axis].T
+    else:
+        raise ValueError(f"{path}: not a triangle mesh ({type(loaded).__name__})")
+    return prepare_mesh(loaded)
+
+
+def build_mesh(mesh_source: dict) -> tuple[trimesh.Trimesh, Symmetry | None]:
+    """Mesh of a ``mesh_source`` dict, and the symmetry the source itself knows (or None)."""
+    kind = mesh_source.get("kind")
+    if kind == "procedural":
+        obj = CATEGORIES[mesh_source["category_name"]].generate(int(mesh_source["seed"]))
+        return obj.mesh, obj.symmetry
+    if kind == "file":
+        return load_mesh_file(mesh_source["path"], mesh_source.get("up_axis", "z")), None
+    raise ValueError(f"unknown mesh_source kind {kind!r} in {mesh_source}")
+
+
+def load_record_mesh(record: dict) -> trimesh.Trimesh:
+    """Rebuild the mesh of a dataset record (an entry of ``metaData_shapeNet.json``).
+
+    The mesh is in the record's object frame (the frame of its ``T_cam_obj`` poses).
+    """
+    if "mesh_source" not in record:
+        raise KeyError(
+            f"record {record.get('obj_id', '?')} has no mesh_source (not written by nope_pl?)"
+        )
+    return build_mesh(record["mesh_source"])[0]
+
+
+def _read_symmetry(folder: Path) -> Symmetry | None:
+    f = folder / "symmetry.json"
+    return Symmetry.from_dict(json.loads(f.read_text())) if f.exists() else None
+
+
+def folder_sources(
+    root: str | Path, categories: list[str] | None = None, up_axis: str = "z"
+) -> dict[str, list[ObjectSource]]:
+    """``<root>/<category>/*.{obj,ply,glb,...}`` -> category name -> sorted sources."""
+    root = Path(root).expanduser().resolve()
+    if not root.is_dir():
+        raise FileNotFoundError(f"mesh folder {root} does not exist")
+    out: dict[str, list[ObjectSource]] = {}
+    for folder in sorted(p for p in root.iterdir() if p.is_dir()):
+        name = folder.name
+        if categories is not None and name not in categories:
+            continue
+        symmetry = _read_symmetry(folder) or Symmetry()
+        files = sorted(p for p in folder.iterdir() if p.suffix.lower() in MESH_EXTENSIONS)
+        out[name] = [
+            ObjectSource(
+                name,
+                f"{name}_{p.stem}",
+                {"kind": "file", "path": str(p), "up_axis": up_axis},
+                symmetry,
+            )
+            for p in files
+        ]
+    if not out:
+        raise FileNotFoundError(f"no <category>/ folders with meshes under {root}")
+    return out
+
+
+def shapenet_sources(
+    root: str | Path, categories: list[str] | None = None
+) -> dict[str, list[ObjectSource]]:
+    """ShapeNetCore v2 models of the paper's categories -> category name -> sorted sources."""
+    root = Path(root).expanduser().resolve()
+    if not root.is_dir():
+        raise FileNotFoundError(f"ShapeNetCore folder {root} does not exist")
+    out: dict[str, list[ObjectSource]] = {}
+    for synset_dir in sorted(p for p in root.iterdir() if p.is_dir()):
+        name = _SYNSET_TO_NAME.get(synset_dir.name)
+        if name is None or (categories is not None and name not in categories):
+            continue
+        symmetry = _SHAPENET_SYMMETRY.get(name, Symmetry())
+        models = sorted(synset_dir.glob("*/models/model_normalized.obj"))
+        out[name] = [
+            ObjectSource(
+                name,
+                m.parent.parent.name,
+                {"kind": "file", "path": str(m), "up_axis": "y"},
+                symmetry,
+            )
+            for m in models
+        ]
+    if not out:
+        raise FileNotFoundError(
+            f"no ShapeNetCore v2 synset folders (e.g. {SHAPENET_SYNSETS['airplane']}/) under {root}"
+        )
+    return out
+
+
+def is_unseen_category(category_name: str) -> bool:
+    """Categories outside the 13 training ones go to the ``unseen`` split."""
+    return category_name in UNSEEN_CATEGORIES or category_name not in CATEGORIES
