@@ -1,0 +1,46 @@
+"""Every shipped config composes and runs one training + validation batch (fast_dev_run).
+
+Configs are run as a user would (``python -m nope_pl fit --config ...``) with overrides that
+point the data at a tiny on-disk dataset and swap weights that need a network (the SD VAE)
+or a GPU for small local stand-ins. A broken class path or argument name fails here.
+"""
+
+from pathlib import Path
+
+import pytest
+import yaml
+from fake_data import write_tiny_autoencoder
+
+from nope_pl.cli import main
+
+CONFIGS = sorted(p for p in Path(__file__).parents[1].joinpath("configs").rglob("*.yaml")
+                 if yaml.safe_load(p.read_text()).get("trainer") is not None)
+
+
+def test_configs_are_found():
+    names = {p.name for p in CONFIGS}
+    assert {"quickstart.yaml", "paper.yaml", "pizza_quickstart.yaml", "pizza_paper.yaml",
+            "nope_small_kl.yaml"} <= names
+
+
+@pytest.mark.parametrize("config", CONFIGS, ids=lambda p: str(p.relative_to(p.parents[1])))
+def test_config_runs_one_batch(config, fake_dataset, tmp_path):
+    cfg = yaml.safe_load(config.read_text())
+    model_class = cfg["model"]["class_path"]
+    overrides = [
+        "--trainer.fast_dev_run=1", "--trainer.accelerator=cpu", "--trainer.devices=1",
+        "--trainer.strategy=auto", "--trainer.num_nodes=1", "--trainer.precision=32-true",
+        f"--trainer.default_root_dir={tmp_path / 'run'}",
+        f"--data.init_args.root={fake_dataset}", "--data.init_args.render=null",
+        "--data.init_args.image_size=32", "--data.init_args.num_workers=0",
+    ]
+    if model_class.endswith("NopeModule"):
+        ae = write_tiny_autoencoder(tmp_path / "ae")
+        overrides += [f"--model.init_args.encoder={ae}", "--model.init_args.encoder_subfolder=null",
+                      "--model.init_args.val_template_level=0", "--model.init_args.unet.latent_size=16"]
+    if model_class.endswith("PizzaModule"):
+        overrides += ["--model.init_args.backbone_weights_path=null"]
+    if "augment" in cfg["data"].get("init_args", {}):
+        pass  # kept: appearance augmentation runs on the batch as configured
+    rc = main(["fit", "--config", str(config), *overrides])
+    assert rc == 0
