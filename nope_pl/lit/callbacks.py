@@ -8,7 +8,6 @@ from pathlib import Path
 import lightning.pytorch as pl
 import torch
 from lightning.pytorch.callbacks import BasePredictionWriter
-from lightning.pytorch.utilities import rank_zero_only
 
 from nope_pl.reporting import results_to_json, table1_rows, table_to_csv, table_to_markdown
 
@@ -26,17 +25,16 @@ class ResultsWriter(pl.Callback):
     def __init__(self, unseen_split: str = "unseen") -> None:
         self.unseen_split = unseen_split
 
-    @rank_zero_only
     def on_test_end(self, trainer: pl.Trainer, pl_module: pl.LightningModule) -> None:
+        out = run_dir(trainer)  # every rank: trainer.log_dir is a collective under DDP
         results = getattr(pl_module, "test_results", None)
-        if not results:
+        if not results or not trainer.is_global_zero:
             return
-        out = run_dir(trainer)
         out.mkdir(parents=True, exist_ok=True)
         md_parts, csv_parts = [], []
         for setting, by_split in results.items():
             header, rows = table1_rows(by_split, self.unseen_split)
-            md_parts.append(f"## {type(pl_module).__name__} - templates: {setting}\n\n"
+            md_parts.append(f"## {type(pl_module).__name__} - setting: {setting}\n\n"
                             f"Acc in %, median in degrees.\n\n{table_to_markdown(header, rows)}\n")
             csv_parts.append("\n".join(f"{setting},{line}" if i else f"setting,{line}"
                                        for i, line in enumerate(table_to_csv(header, rows).strip().splitlines())))
@@ -58,10 +56,10 @@ class ValidationSummary(pl.Callback):
     def __init__(self, unseen_split: str = "unseen") -> None:
         self.unseen_split = unseen_split
 
-    @rank_zero_only
     def on_fit_end(self, trainer: pl.Trainer, pl_module: pl.LightningModule) -> None:
+        out = run_dir(trainer)  # every rank: trainer.log_dir is a collective under DDP
         results = getattr(pl_module, "last_val_results", None)
-        if not results:
+        if not results or not trainer.is_global_zero:
             return
         setting, by_split = next(iter(results.items()))
         header, rows = table1_rows(by_split, self.unseen_split)
@@ -70,7 +68,6 @@ class ValidationSummary(pl.Callback):
         ckpt = trainer.checkpoint_callback
         if ckpt is not None and ckpt.best_model_path:
             text += f"\nbest checkpoint: {ckpt.best_model_path} ({ckpt.monitor} = {float(ckpt.best_model_score):.2f})\n"
-        out = run_dir(trainer)
         out.mkdir(parents=True, exist_ok=True)
         (out / "val_summary.md").write_text(text)
         print("\n" + text)
