@@ -52,7 +52,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--pairs",
         help="batch mode: CSV with columns "
         + ",".join(PAIR_COLUMNS)
-        + " (ref and query required; relative paths are relative to the CSV)",
+        + " (query required, ref required with --ckpt; paths relative to the CSV)",
     )
     g.add_argument("--out", required=True, help="output folder")
 

@@ -14,9 +14,10 @@ The pixels are composited over black with the mask (as the training images are, 
 :func:`nope_pl.data.dataset.rgba_to_tensors`) and resized to the model's square input size.
 
 Default margin: dataset renders place the object so that its bounding sphere spans 90% of the
-image; over rendered views of the procedural categories the object's longer bounding-box side
-spans a median of ~68% of the image (10th-90th percentile 47-85%). ``DEFAULT_MARGIN = 0.22``
-gives a fill of ``1 / 1.44 = 69%``, so a user's crop is framed like a typical training image.
+image; over 230 views of a ``render_dataset`` run (one object of each of the 23 categories, 10
+views each) the object's longer bounding-box side spans a median of 78% of the image (10th-90th
+percentile 55-91%). ``DEFAULT_MARGIN = 0.14`` gives a fill of ``1 / 1.28 = 78%``, so a user's
+crop is framed like a typical training image.
 
 Boxes are ``(x_min, y_min, x_max, y_max)`` in pixels, max exclusive (a box of the whole W x H
 image is ``(0, 0, W, H)``).
@@ -47,7 +48,7 @@ __all__ = [
 ]
 
 #: Extra context on each side of the object's box, as a fraction of the box's longer side.
-DEFAULT_MARGIN = 0.22
+DEFAULT_MARGIN = 0.14
 
 BBox = tuple[int, int, int, int]  # (x_min, y_min, x_max, y_max) pixels, max exclusive
 

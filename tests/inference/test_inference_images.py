@@ -81,8 +81,8 @@ def test_mask_precedence_mask_then_alpha_then_bbox_then_non_black():
 
 
 def test_default_margin_matches_the_dataset_framing():
-    # the longer side of the object box spans ~69% of the crop, like a median dataset render
-    assert 1 / (1 + 2 * DEFAULT_MARGIN) == pytest.approx(0.69, abs=0.01)
+    # the longer side of the object box spans ~78% of the crop, like a median dataset render
+    assert 1 / (1 + 2 * DEFAULT_MARGIN) == pytest.approx(0.78, abs=0.01)
 
 
 def test_resized_to_the_model_size_from_any_source_size(tmp_path):
