@@ -137,6 +137,12 @@ def build_parser() -> argparse.ArgumentParser:
         default=DEFAULT_MARGIN,
         help=f"crop margin per side, fraction of the box's longer side (default {DEFAULT_MARGIN})",
     )
+    g.add_argument(
+        "--no-crop",
+        action="store_true",
+        help="use whole images (padded to a square) instead of a crop around the object: for "
+        "images already framed like the dataset renders (the test protocol's inputs)",
+    )
     g.add_argument("--no-figure", action="store_true", help="write pose.json only")
     return p
 
@@ -424,6 +430,7 @@ class PoseRunner:
             result.compare(R_query_true, R_ref, self.symmetry)
         result.extras = {
             "image_size": self.image_size,
+            "crop_margin": self.args.margin,  # null: whole images (--no-crop)
             "inputs": {
                 name: None
                 if img is None
@@ -570,6 +577,8 @@ def _summary_row(pair: PairSpec, record: dict | None, error: str | None) -> dict
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    if args.no_crop:
+        args.margin = None
     out = Path(args.out)
     try:
         if args.pairs and (args.ref or args.query):

@@ -91,7 +91,7 @@ def render_views(
     mesh,
     T_cam_obj: Tensor,
     image_size: int,
-    margin: float = DEFAULT_MARGIN,
+    margin: float | None = DEFAULT_MARGIN,
     render_size: int | None = None,
 ) -> list[PreparedImage]:
     """Render ``mesh`` at poses (N, 4, 4) with the benchmark camera, prepared like a query.
@@ -113,7 +113,7 @@ def render_views(
 
 
 def render_at_rotation(
-    mesh, R_cam_obj: Tensor, image_size: int, margin: float = DEFAULT_MARGIN
+    mesh, R_cam_obj: Tensor, image_size: int, margin: float | None = DEFAULT_MARGIN
 ) -> PreparedImage:
     """One view of ``mesh`` with rotation (3, 3) at the benchmark distance, prepared."""
     from nope_pl.render import default_camera_distance
@@ -142,7 +142,7 @@ def render_cad_templates(
     image_size: int,
     level: int = 2,
     hemisphere: Hemisphere = "upper",
-    margin: float = DEFAULT_MARGIN,
+    margin: float | None = DEFAULT_MARGIN,
     batch_size: int = 64,
     device: str | torch.device = "cpu",
 ) -> CadTemplates:
@@ -193,7 +193,7 @@ class CadPoseEstimator:
         hemisphere: Hemisphere = "upper",
         k: int = 5,
         temperature: float | str = "auto",
-        margin: float = DEFAULT_MARGIN,
+        margin: float | None = DEFAULT_MARGIN,
         device: str | torch.device = "cpu",
     ) -> None:
         self.encoder, self.mesh = encoder, mesh

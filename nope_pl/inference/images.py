@@ -10,6 +10,8 @@ Three ways to say where the object is, in order of precedence for the mask:
 
 The square crop is centred on the bounding box (given, or that of the mask); its side is the box's
 longer side times ``1 + 2 * margin``. Where the square leaves the image it is padded with black.
+``margin=None`` skips the object crop (the whole image, padded to a square): for images that
+are already framed like the dataset's renders, e.g. the views of a dataset record.
 The pixels are composited over black with the mask (as the training images are, see
 :func:`nope_pl.data.dataset.rgba_to_tensors`) and resized to the model's square input size.
 
@@ -171,7 +173,7 @@ def prepare_image(
     image_size: int,
     mask: np.ndarray | None = None,
     bbox: BBox | Sequence[float] | str | None = None,
-    margin: float = DEFAULT_MARGIN,
+    margin: float | None = DEFAULT_MARGIN,
     name: str = "image",
     mask_name: str = "mask",
     bbox_name: str = "bbox",
@@ -183,7 +185,8 @@ def prepare_image(
         image_size: side S of the model's square input.
         mask: (H, W) object mask (bool, or numbers: non-zero = object); overrides the alpha.
         bbox: object box (see the module docstring); default the box of the mask.
-        margin: context on each side of the box, as a fraction of its longer side.
+        margin: context on each side of the box, as a fraction of its longer side; None keeps
+            the whole image (padded to a square), for images already framed like the dataset's.
         name, mask_name, bbox_name: how error messages name the image, mask and box.
 
     Returns:
@@ -233,7 +236,16 @@ def prepare_image(
             raise InputError(f"{what}: the object mask is empty (no object pixel)")
     elif not (alpha[bbox[1] : bbox[3], bbox[0] : bbox[2]] > 0.5).any():
         raise InputError(f"{what}: the object mask is empty inside {bbox_name} {bbox}")
-    crop_box = square_crop_box(bbox, margin)
+    if margin is None:  # the whole image, padded to a square (images framed like renders)
+        side = max(W, H)
+        crop_box = (
+            (W - side) // 2,
+            (H - side) // 2,
+            (W - side) // 2 + side,
+            (H - side) // 2 + side,
+        )
+    else:
+        crop_box = square_crop_box(bbox, margin)
     premultiplied = np.dstack([rgb * alpha[..., None], alpha])  # composite over black
     crop = _resize(_crop_padded(premultiplied, crop_box), image_size)  # (S, S, 4)
     t = torch.from_numpy(np.ascontiguousarray(crop)).permute(2, 0, 1).float()
@@ -261,7 +273,7 @@ def load_image(
     image_size: int,
     mask_path: str | Path | None = None,
     bbox: BBox | Sequence[float] | str | None = None,
-    margin: float = DEFAULT_MARGIN,
+    margin: float | None = DEFAULT_MARGIN,
     name: str = "image",
 ) -> PreparedImage:
     """:func:`prepare_image` on files: an image (RGBA, or RGB with a mask file and/or a box).

@@ -75,7 +75,7 @@ class NopePoseEstimator:
         level: int = 2,
         k: int = 5,
         temperature: float | str | None = None,
-        margin: float = DEFAULT_MARGIN,
+        margin: float | None = DEFAULT_MARGIN,
         device: str | torch.device = "cpu",
     ) -> None:
         self.device = torch.device(device)

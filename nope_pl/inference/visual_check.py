@@ -25,7 +25,7 @@ __all__ = ["render_at_prediction", "save_visual_check"]
 
 
 def render_at_prediction(
-    mesh, R_query: Tensor, image_size: int, margin: float = DEFAULT_MARGIN
+    mesh, R_query: Tensor, image_size: int, margin: float | None = DEFAULT_MARGIN
 ) -> PreparedImage:
     """The mesh seen from the predicted query camera: rotation (3, 3) object -> camera."""
     return render_at_rotation(mesh, R_query, image_size, margin)
@@ -42,7 +42,7 @@ def save_visual_check(
     R_query_pred: Tensor,
     R_query_true: Tensor | None = None,
     title: str | None = None,
-    margin: float = DEFAULT_MARGIN,
+    margin: float | None = DEFAULT_MARGIN,
     dpi: int = 110,
 ) -> Path:
     """Write a PNG: query | render at the prediction | overlay (| render at the truth).

@@ -67,6 +67,12 @@ def test_padding_is_black_where_the_square_leaves_the_image():
     assert prepared.image[:, 10, 10].min() > 0.99  # inside the box: the image
 
 
+def test_no_margin_keeps_the_whole_image_padded_to_a_square():
+    prepared = prepare_image(rgba_square(60, 80), 40, margin=None)
+    assert prepared.crop_box == (0, -10, 80, 70)
+    assert prepared.mask.sum() == pytest.approx(20 * 30 / 4, rel=0.1)  # scale 40 / 80
+
+
 def test_mask_precedence_mask_then_alpha_then_bbox_then_non_black():
     rgba = rgba_square()
     mask = np.zeros(rgba.shape[:2], bool)

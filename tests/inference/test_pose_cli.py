@@ -90,6 +90,16 @@ def test_record_gives_benchmark_templates_and_the_error(tiny_ckpt, tiny_dataset,
     assert 0.0 <= pose["ground_truth"]["error_deg"] <= 180.0
 
 
+def test_no_crop_keeps_whole_images(tiny_ckpt, tiny_dataset, tmp_path):
+    out = tmp_path / "out"
+    argv = ["--ckpt", str(tiny_ckpt), "--record", f"{tiny_dataset / 'unseen'}:0", "--no-crop",
+            "--level", "0", "--no-figure", "--out", str(out)]  # fmt: skip
+    assert main(argv) == 0
+    pose = json.loads((out / "pose.json").read_text())
+    assert pose["crop_margin"] is None
+    assert pose["inputs"]["ref"]["crop_box"] == [0, 0, 16, 16]  # the 16 px view as it is
+
+
 def test_nope_visual_check_renders_the_record_mesh(tiny_ckpt, cad_split, tmp_path):
     out = tmp_path / "out"
     argv = ["--ckpt", str(tiny_ckpt), "--record", f"{cad_split}:0", "--query-view", "1",
