@@ -576,47 +576,61 @@ def _summary_row(pair: PairSpec, record: dict | None, error: str | None) -> dict
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not 0 <= args.level <= 4:
+        parser.error(f"--level {args.level}: icosphere levels are 0-4")
+    if args.topk < 1:
+        parser.error(f"--topk {args.topk}: must be at least 1")
+    if args.margin < 0:
+        parser.error(f"--margin {args.margin}: must be >= 0")
+    if args.ref_elevation_deg is not None and not -90 <= args.ref_elevation_deg <= 90:
+        parser.error(f"--ref-elevation-deg {args.ref_elevation_deg}: must be in [-90, 90]")
+    if args.image_size is not None and args.image_size < 1:
+        parser.error(f"--image-size {args.image_size}: must be positive")
     if args.no_crop:
         args.margin = None
-    out = Path(args.out)
     try:
-        if args.pairs and (args.ref or args.query):
-            raise InputError("--pairs replaces --ref/--query: give one or the other")
-        runner = PoseRunner(args)
-        if not args.pairs:
-            pair = _single_pair(args, runner.record)
-            record = runner.run(pair, out)
-            _print_result(record, out)
-            return 0
-        pairs = read_pairs(args.pairs)
+        return _run(args)
     except InputError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+    except RuntimeError as e:  # no offscreen OpenGL: say how to install it, no traceback
+        from nope_pl.render import EGLUnavailableError
+
+        if not isinstance(e, EGLUnavailableError):
+            raise
+        print(f"error: rendering (CAD templates, check.png) is unavailable: {e}", file=sys.stderr)
+        return 2
+
+
+SUMMARY_COLUMNS = (
+    "id", "ref", "query", "status", "score", "num_modes", "is_ambiguous", "error_deg",
+    "rotation", "message",
+)  # fmt: skip
+
+
+def _run(args: argparse.Namespace) -> int:
+    if args.pairs and (args.ref or args.query):
+        raise InputError("--pairs replaces --ref/--query: give one or the other")
+    out = Path(args.out)
+    runner = PoseRunner(args)
+    if not args.pairs:
+        record = runner.run(_single_pair(args, runner.record), out)
+        _print_result(record, out)
+        return 0
+    pairs = read_pairs(args.pairs)
     rows, failed = [], 0
     for pair in pairs:
         try:
-            record = runner.run(pair, out / pair.id)
-            rows.append(_summary_row(pair, record, None))
-        except InputError as e:
+            rows.append(_summary_row(pair, runner.run(pair, out / pair.id), None))
+        except InputError as e:  # report the row and go on with the others
             failed += 1
             print(f"error: {e}", file=sys.stderr)
             rows.append(_summary_row(pair, None, str(e)))
     out.mkdir(parents=True, exist_ok=True)
-    fields = [
-        "id",
-        "ref",
-        "query",
-        "status",
-        "score",
-        "num_modes",
-        "is_ambiguous",
-        "error_deg",
-        "rotation",
-        "message",
-    ]
     with (out / "summary.csv").open("w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=fields)
+        writer = csv.DictWriter(f, fieldnames=SUMMARY_COLUMNS)
         writer.writeheader()
         writer.writerows(rows)
     print(f"{len(pairs) - failed}/{len(pairs)} pairs done -> {out / 'summary.csv'}")

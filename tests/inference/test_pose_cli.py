@@ -218,6 +218,15 @@ def test_bad_inputs_give_clear_errors(tiny_ckpt, tmp_path, capsys, case, expecte
     assert re.search(expected, err), err
 
 
+@pytest.mark.parametrize(
+    ("flag", "value"), [("--level", "7"), ("--topk", "0"), ("--ref-elevation-deg", "120")]
+)
+def test_out_of_range_options_are_usage_errors(tmp_path, capsys, flag, value):
+    with pytest.raises(SystemExit) as exit_info:
+        main(["--ref", "r.png", "--query", "q.png", "--out", str(tmp_path), flag, value])
+    assert exit_info.value.code == 2 and f"{flag} {value}" in capsys.readouterr().err
+
+
 def test_python_api_matches_several_queries_against_one_bank(tiny_ckpt, tiny_dataset):
     est = NopePoseEstimator.from_checkpoint(tiny_ckpt, level=0, k=3)
     folder = tiny_dataset / "unseen" / "images" / "000000"
