@@ -474,9 +474,9 @@ class PoseRunner:
                     f"{pair.where}--templates reference_frame_hint needs "
                     "--ref-elevation-deg (or a known reference pose)"
                 )
-            from nope_pl.lit.nope import reference_polar_deg
+            from nope_pl.geometry import camera_polar_deg
 
-            polar = float(reference_polar_deg(R_ref))
+            polar = float(camera_polar_deg(R_ref))
         R_bank = R_ref if setting == "benchmark" else None
         key = (
             ref.source,

@@ -2,6 +2,7 @@
 
 from nope_pl.geometry.conventions import (
     OBJECT_UP,
+    camera_polar_deg,
     camera_position_from_spherical,
     invert_T,
     look_at,
@@ -35,6 +36,7 @@ __all__ = [
     "SymmetryKind",
     "assumed_reference_rotation",
     "benchmark_template_rotations",
+    "camera_polar_deg",
     "camera_position_from_spherical",
     "icosphere_directions",
     "invert_T",

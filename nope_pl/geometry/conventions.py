@@ -26,6 +26,7 @@ __all__ = [
     "look_at",
     "camera_position_from_spherical",
     "spherical_from_direction",
+    "camera_polar_deg",
     "sample_upper_hemisphere_poses",
     "make_T",
     "invert_T",
@@ -124,6 +125,15 @@ def spherical_from_direction(direction: torch.Tensor) -> tuple[torch.Tensor, tor
     azimuth = torch.atan2(d[..., 1], d[..., 0])
     polar = torch.acos(d[..., 2].clamp(-1.0, 1.0))
     return azimuth, polar
+
+
+def camera_polar_deg(R_cam_obj: torch.Tensor) -> torch.Tensor:
+    """(...,) polar angle (degrees from the object's +z) of look-at cameras (..., 3, 3).
+
+    The camera's forward axis in object coordinates is the third row of ``R_cam_obj``; a
+    camera looking at the centre sits at minus that direction (90 = on the equator).
+    """
+    return torch.rad2deg(torch.acos((-R_cam_obj[..., 2, 2]).clamp(-1.0, 1.0)))
 
 
 def sample_upper_hemisphere_poses(

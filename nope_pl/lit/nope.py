@@ -16,29 +16,21 @@ import torch
 import torch.nn.functional as F
 
 from nope_pl.data.batch import PairBatch
+from nope_pl.geometry import camera_polar_deg
 from nope_pl.lit.base import PoseEstimatorModule, PosePrediction
 from nope_pl.models.encoder import FrozenEncoder
 from nope_pl.models.unet import PoseConditionedUNet, UNetConfig
-from nope_pl.retrieval.estimate import ReferenceBanks, build_reference_banks, match_pairs
 from nope_pl.retrieval import (
     TemplateSet,
     benchmark_templates,
     reference_frame_templates,
 )
+from nope_pl.retrieval.estimate import ReferenceBanks, build_reference_banks, match_pairs
 
-__all__ = ["NopeModule", "TemplateSetting", "reference_polar_deg"]
+__all__ = ["NopeModule", "TemplateSetting"]
 
 TemplateSetting = Literal["benchmark", "reference_frame", "reference_frame_hint"]
 _DTYPES = {"float32": None, "float16": torch.float16, "bfloat16": torch.bfloat16}
-
-
-def reference_polar_deg(R_ref: torch.Tensor) -> torch.Tensor:
-    """(B,) polar angle (from the object's +z) of look-at reference cameras, degrees.
-
-    The camera's forward axis in object coordinates is the third row of ``R_cam_obj``; the
-    camera sits at minus that direction from the centre it looks at.
-    """
-    return torch.rad2deg(torch.acos((-R_ref[..., 2, 2]).clamp(-1.0, 1.0)))
 
 
 class NopeModule(PoseEstimatorModule):
@@ -181,7 +173,7 @@ class NopeModule(PoseEstimatorModule):
             t = reference_frame_templates(level, None, dtype=batch.R_ref.dtype)
             return TemplateSet(t.R_templates.to(batch.R_ref.device).expand(B, -1, -1, -1), t.directions)
         if setting == "reference_frame_hint":
-            polar = reference_polar_deg(batch.R_ref).tolist()
+            polar = camera_polar_deg(batch.R_ref).tolist()
             per_hint = {p: reference_frame_templates(level, p, dtype=batch.R_ref.dtype) for p in set(polar)}
             R = torch.stack([per_hint[p].R_templates for p in polar]).to(batch.R_ref.device)
             return TemplateSet(R, per_hint[polar[0]].directions)

@@ -10,9 +10,9 @@ from fake_data import tiny_unet_config, write_tiny_autoencoder
 
 from nope_pl.data.batch import collate_pairs
 from nope_pl.data.datamodule import PairDataModule
+from nope_pl.geometry import camera_polar_deg, camera_position_from_spherical, look_at
 from nope_pl.lit.callbacks import ResultsWriter
-from nope_pl.lit.nope import NopeModule, reference_polar_deg
-from nope_pl.geometry import look_at, camera_position_from_spherical
+from nope_pl.lit.nope import NopeModule
 
 
 class LossRecorder(pl.Callback):
@@ -78,4 +78,4 @@ def test_reference_polar_angle_of_look_at_cameras():
     polar = torch.tensor([10.0, 45.0, 89.0])
     C = camera_position_from_spherical(torch.tensor([0.3, 2.0, 4.0]), torch.deg2rad(polar), 2.0)
     R = look_at(C)[:, :3, :3]
-    torch.testing.assert_close(reference_polar_deg(R), polar, atol=1e-3, rtol=0)
+    torch.testing.assert_close(camera_polar_deg(R), polar, atol=1e-3, rtol=0)
