@@ -78,7 +78,7 @@ class Assembly:
                 f,
                 max_edge=min(max_edge_fraction, tex.max_edge_fraction) * diagonal,
                 min_edge=tex.min_edge_fraction * diagonal,
-                colour_fn=pattern_fn,
+                colour_fn=pattern_fn if tex.has_pattern else None,
                 colour_tol=COLOUR_TOL,
             )
             v, n = vn[:, :3], vn[:, 3:] / np.linalg.norm(vn[:, 3:], axis=1, keepdims=True)

@@ -21,7 +21,7 @@ _RENDER_DEFAULTS = {
     "source_root": None,
     "categories": None,
     "up_axis": "z",
-    "samples": 4,
+    "supersample": 2,
     "splits": None,
     "overwrite": False,
     "progress": True,
@@ -67,7 +67,11 @@ def build_render_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--categories", type=_csv, help="comma-separated category names to keep")
     p.add_argument("--up-axis", choices=["x", "y", "z"], help="up axis of folder meshes")
-    p.add_argument("--samples", type=int, help="MSAA samples (default 4, 1 = no anti-aliasing)")
+    p.add_argument(
+        "--supersample",
+        type=int,
+        help="anti-aliasing: render at this multiple of the size (default 2, 1 = off)",
+    )
     p.add_argument(
         "--overwrite", action="store_true", help="replace a dataset rendered with other settings"
     )

@@ -41,7 +41,7 @@ from nope_pl.render.renderer import (
     Renderer,
     default_camera_distance,
     default_intrinsics,
-    live_contexts,
+    gl_was_used,
     sample_light,
 )
 from nope_pl.render.sources import (
@@ -76,6 +76,8 @@ NUM_REF_VIEWS = 5
 NUM_QUERY_VIEWS = 5
 #: Bumped whenever generators or rendering change what a seed produces.
 GENERATOR_VERSION = 1
+#: Seconds to wait for the next finished object before declaring a worker stuck.
+TASK_TIMEOUT_S = 600
 #: A view fails when the object covers less than this fraction of the image.
 MIN_MASK_FRACTION = 0.002
 
@@ -273,21 +275,22 @@ def write_object(split_dir: Path, spec: ObjectSpec, renderer: Renderer) -> dict:
 _WORKER: dict = {}
 
 
-def _worker_init(image_size: int, samples: int) -> None:
+def _worker_init(image_size: int, supersample: int) -> None:
     # the GL context is created lazily inside the worker process (never before a fork);
     # one thread each for torch and OpenCV: the parallelism is the worker processes
-    _WORKER["renderer"] = Renderer(image_size, samples=samples)
+    _WORKER["renderer"] = Renderer(image_size, supersample=supersample)
     torch.set_num_threads(1)
     cv2.setNumThreads(1)
 
 
 def _start_method() -> str:
-    """``fork`` where it is safe (Linux, no GL context in this process), else ``spawn``.
+    """``fork`` where it is safe (Linux, GL never used in this process), else ``spawn``.
 
     ``fork`` also works from scripts without an ``if __name__ == "__main__"`` guard, which
-    ``spawn`` needs; a process that already holds a GL context must not be forked.
+    ``spawn`` needs; but a process that has ever created a GL context must not be forked
+    (Mesa's driver threads and locks do not survive it: the children hang).
     """
-    if "fork" in mp.get_all_start_methods() and live_contexts() == 0 and sys.platform == "linux":
+    if sys.platform == "linux" and "fork" in mp.get_all_start_methods() and not gl_was_used():
         return "fork"
     return "spawn"
 
@@ -304,14 +307,14 @@ def _worker_task(args: tuple[str, ObjectSpec]) -> tuple[ObjectSpec, str | None]:
 
 
 # ------------------------------------------------------------------------------ dataset
-def _manifest(image_size: int, seed: int, source: str, source_root: str | None, samples: int):
+def _manifest(image_size: int, seed: int, source: str, source_root: str | None, supersample: int):
     return {
         "generator_version": GENERATOR_VERSION,
         "image_size": image_size,
         "seed": seed,
         "source": source,
         "source_root": source_root,
-        "samples": samples,
+        "supersample": supersample,
         "camera_distance": default_camera_distance(),
         "num_ref_views": NUM_REF_VIEWS,
         "num_query_views": NUM_QUERY_VIEWS,
@@ -386,7 +389,7 @@ def render_dataset(
     source_root: str | Path | None = None,
     categories: list[str] | None = None,
     up_axis: str = "z",
-    samples: int = 4,
+    supersample: int = 2,
     overwrite: bool = False,
     progress: bool = True,
     max_objects: int | None = None,
@@ -404,7 +407,7 @@ def render_dataset(
         source: ``procedural``, ``folder`` or ``shapenet`` (``source_root`` for the last two).
         categories: restrict to these category names.
         up_axis: up axis of folder meshes ("z", "y" or "x").
-        samples: MSAA samples (anti-aliasing).
+        supersample: anti-aliasing factor (rendered at this multiple of the size).
         overwrite: replace a dataset rendered with different settings.
         progress: show a progress bar.
         max_objects: stop after rendering this many new objects (for tests of resumption).
@@ -418,7 +421,7 @@ def render_dataset(
     splits = [s for s in SPLITS if s in set(splits)]
     counts = _normalise_counts(objects_per_category, splits)
     root_str = None if source_root is None else str(Path(source_root).expanduser().resolve())
-    manifest = _manifest(image_size, seed, source, root_str, samples)
+    manifest = _manifest(image_size, seed, source, root_str, supersample)
     sources = _collect_sources(source, source_root, categories, up_axis)
     plans = {s: plan_split(s, counts[s], seed, sources, categories) for s in splits}
 
@@ -445,7 +448,7 @@ def render_dataset(
     if max_objects is not None:
         todo = todo[:max_objects]
 
-    failures = _run(todo, image_size, samples, workers, progress)
+    failures = _run(todo, image_size, supersample, workers, progress)
     if failures:
         lines = "\n  ".join(failures[:20])
         more = f"\n  ... and {len(failures) - 20} more" if len(failures) > 20 else ""
@@ -457,7 +460,7 @@ def render_dataset(
     return out_dir
 
 
-def _run(todo, image_size: int, samples: int, workers: int, progress: bool) -> list[str]:
+def _run(todo, image_size: int, supersample: int, workers: int, progress: bool) -> list[str]:
     from tqdm import tqdm
 
     failures: list[str] = []
@@ -465,7 +468,7 @@ def _run(todo, image_size: int, samples: int, workers: int, progress: bool) -> l
         return failures
     bar = tqdm(total=len(todo), unit="obj", desc="render", disable=not progress, smoothing=0.05)
     if workers <= 0:
-        _worker_init(image_size, samples)
+        _worker_init(image_size, supersample)
         try:
             for task in todo:
                 _, err = _worker_task(task)
@@ -477,8 +480,19 @@ def _run(todo, image_size: int, samples: int, workers: int, progress: bool) -> l
     else:
         ctx = mp.get_context(_start_method())
         chunk = max(1, min(8, len(todo) // (4 * workers)))
-        with ctx.Pool(workers, initializer=_worker_init, initargs=(image_size, samples)) as pool:
-            for _, err in pool.imap_unordered(_worker_task, todo, chunksize=chunk):
+        with ctx.Pool(
+            workers, initializer=_worker_init, initargs=(image_size, supersample)
+        ) as pool:
+            results = pool.imap_unordered(_worker_task, todo, chunksize=chunk)
+            for _ in range(len(todo)):
+                try:
+                    _, err = results.next(timeout=TASK_TIMEOUT_S)
+                except mp.TimeoutError:
+                    raise RuntimeError(
+                        f"no object finished in {TASK_TIMEOUT_S} s: a worker is stuck (a GL "
+                        "driver that does not survive fork? try workers=0); finished objects "
+                        "are kept, re-run to resume"
+                    ) from None
                 if err:
                     failures.append(err)
                 bar.update(1)

@@ -6,9 +6,11 @@ forward) and intrinsics are OpenCV ``K`` with pixel centres at integer coordinat
 :func:`nope_pl.geometry.opencv_to_opengl`. Row 0 of every output is the top of the image.
 
 Outputs per view: RGBA uint8 with straight (not premultiplied) alpha and a transparent
-background, anti-aliased by 4x MSAA; depth float32 = camera z of the surface seen at the pixel
-centre (0 for background); mask = depth > 0. Depth and mask come from a second, non-multisampled
-pass, so they are exact pinhole samples at pixel centres.
+background, anti-aliased by supersampling (rendered at ``supersample`` times the size, then
+box-filtered; on llvmpipe this is several times cheaper than MSAA); depth float32 = camera z of
+the surface seen at the pixel centre (0 for background); mask = depth > 0. Depth and mask come
+from a second pass at the output resolution, so they are exact pinhole samples at pixel
+centres.
 
 The camera rule shared by the dataset, templates and re-rendering: objects are normalised to a
 bounding-box diagonal of 1 (a bounding sphere of radius 0.5 about the origin), the camera sits at
@@ -18,10 +20,12 @@ bounding-box diagonal of 1 (a bounding sphere of radius 0.5 about the origin), t
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Literal, NamedTuple
 
+import cv2
 import numpy as np
 import torch
 import trimesh
@@ -45,8 +49,10 @@ __all__ = [
 
 #: Camera distance from the object centre, in units of the object's bounding-box diagonal.
 CAMERA_DISTANCE = 2.0
-#: Fraction of the image width (smaller side) spanned by the projected bounding sphere.
-BOUNDING_SPHERE_FILL = 0.98
+#: Fraction of the image width (smaller side) spanned by the projected bounding sphere. Below 1
+#: so that even anti-aliased silhouettes keep >= ~2 px from the border at 64 px: a view that
+#: touches the border then means a bug (a mesh not normalised), never a legitimate pose.
+BOUNDING_SPHERE_FILL = 0.94
 #: Radius of the bounding sphere of a normalised object (bbox diagonal 1).
 OBJECT_RADIUS = 0.5
 
@@ -224,12 +230,19 @@ void main() {
 """
 
 
-#: GL contexts alive in this process (a forked child must not inherit one).
+#: GL contexts alive in this process, and whether one was ever created: Mesa keeps driver
+#: threads and locks after a context is released, so a process that has used GL is not forked.
 _LIVE_CONTEXTS = 0
+_EVER_CREATED = False
 
 
 def live_contexts() -> int:
     return _LIVE_CONTEXTS
+
+
+def gl_was_used() -> bool:
+    """Whether this process has created a GL context (then it must not be forked)."""
+    return _EVER_CREATED
 
 
 def _create_context():
@@ -245,12 +258,15 @@ def _create_context():
         ) from e
 
 
+@functools.cache
 def egl_available() -> tuple[bool, str]:
     """Whether a headless context can be created here, and why not (for test skips)."""
+    global _EVER_CREATED
     try:
         ctx = _create_context()
     except EGLUnavailableError as e:
         return False, str(e)
+    _EVER_CREATED = True
     ctx.release()
     return True, ""
 
@@ -286,7 +302,7 @@ def _mesh_arrays(mesh: trimesh.Trimesh) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _unpremultiply(rgba: np.ndarray) -> None:
-    """In place: (H, W, 4) uint8 premultiplied (MSAA resolve over a clear background) -> straight.
+    """In place: (H, W, 4) uint8 premultiplied (box-filtered over a clear background) -> straight.
 
     Only partially covered pixels (silhouette edges) change; opaque and empty ones do not.
     """
@@ -308,21 +324,24 @@ class Renderer:
 
     Args:
         image_size: S (square) or (W, H) in pixels.
-        samples: MSAA samples for the colour image (1 disables anti-aliasing).
+        supersample: the colour image is rendered at this many times the output size and
+            box-filtered down (1 disables anti-aliasing).
         near, far: clipping planes (camera z, object units).
     """
 
     def __init__(
         self,
         image_size: int | tuple[int, int],
-        samples: int = 4,
+        supersample: int = 2,
         near: float = 0.05,
         far: float = 100.0,
     ) -> None:
         self.width, self.height = (
             (image_size, image_size) if isinstance(image_size, int) else tuple(image_size)
         )
-        self.samples = samples
+        if supersample < 1:
+            raise ValueError(f"supersample must be >= 1, got {supersample}")
+        self.supersample = int(supersample)
         self.near, self.far = near, far
         self._ctx = None
         self._cached_mesh = None  # (mesh, vao, buffers): re-rendering one mesh skips the upload
@@ -338,30 +357,33 @@ class Renderer:
     def release(self) -> None:
         global _LIVE_CONTEXTS
         if self._ctx is not None:
-            self._drop_cached_mesh()
+            with self._ctx:
+                self._drop_cached_mesh()
             self._ctx.release()
             self._ctx = None
             _LIVE_CONTEXTS -= 1
 
     def _ensure_context(self) -> None:
-        global _LIVE_CONTEXTS
+        global _LIVE_CONTEXTS, _EVER_CREATED
         if self._ctx is not None:
             return
         ctx = _create_context()
         _LIVE_CONTEXTS += 1
+        _EVER_CREATED = True
         size = (self.width, self.height)
-        samples = min(self.samples, ctx.max_samples) if self.samples > 1 else 0
+        ss = self.supersample
+        big = (self.width * ss, self.height * ss)
         self._colour_prog = ctx.program(
             vertex_shader=_VERTEX_SHADER, fragment_shader=_COLOUR_SHADER
         )
         self._depth_prog = ctx.program(
             vertex_shader=_DEPTH_VERTEX_SHADER, fragment_shader=_DEPTH_SHADER
         )
-        self._msaa_fbo = ctx.framebuffer(
-            color_attachments=[ctx.renderbuffer(size, 4, samples=samples)],
-            depth_attachment=ctx.depth_renderbuffer(size, samples=samples),
+        self._colour_fbo = ctx.framebuffer(
+            color_attachments=[ctx.renderbuffer(big, 4)],
+            depth_attachment=ctx.depth_renderbuffer(big),
         )
-        self._resolve_fbo = ctx.framebuffer(color_attachments=[ctx.renderbuffer(size, 4)])
+        self._big = np.empty((big[1], big[0], 4), np.uint8)
         self._depth_fbo = ctx.framebuffer(
             color_attachments=[ctx.renderbuffer(size, 1, dtype="f4")],
             depth_attachment=ctx.depth_renderbuffer(size),
@@ -426,9 +448,21 @@ class Renderer:
             raise ValueError(f"K must be (3, 3), got {K.shape}")
         light = light or Light()
         self._ensure_context()
+        # make this context current for the call (several Renderers may live in a process)
+        with self._ctx:
+            return self._render_current(mesh, T, K, light, compute_depth, single)
+
+    def _render_current(self, mesh, T, K, light, compute_depth, single) -> RenderResult:
         ctx = self._ctx
         colour_vao, depth_vao = self._vertex_arrays(mesh)
         projection = opengl_projection(K, self.width, self.height, self.near, self.far)
+        ss = self.supersample
+        K_big = K.copy()
+        K_big[:2, :2] *= ss
+        K_big[:2, 2] = K[:2, 2] * ss + (ss - 1) / 2  # a block's centre is the pixel centre
+        projection_big = opengl_projection(
+            K_big, self.width * ss, self.height * ss, self.near, self.far
+        )
         T_gl = opencv_to_opengl(torch.from_numpy(T)).numpy()  # (N, 4, 4)
         flip = np.array([1.0, -1.0, -1.0])  # OpenCV -> OpenGL camera axes
         light_dir = np.asarray(light.direction, dtype=np.float64)
@@ -445,21 +479,24 @@ class Renderer:
         ctx.enable(ctx.DEPTH_TEST)
         for i in range(n):
             mv = T_gl[i]
-            mvp = projection @ mv
             # moderngl takes matrices column-major
             mv_bytes = mv.T.astype(np.float32).tobytes()
-            mvp_bytes = mvp.T.astype(np.float32).tobytes()
             d = light_dir if light.frame == "camera" else T[i, :3, :3] @ light_dir
             for prog in (self._colour_prog, self._depth_prog):
-                prog["mvp"].write(mvp_bytes)
                 prog["mv"].write(mv_bytes)
+            self._colour_prog["mvp"].write((projection_big @ mv).T.astype(np.float32).tobytes())
+            self._depth_prog["mvp"].write((projection @ mv).T.astype(np.float32).tobytes())
             self._colour_prog["light_direction"].value = tuple(d * flip)
 
-            self._msaa_fbo.use()
-            self._msaa_fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+            self._colour_fbo.use()
+            self._colour_fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
             colour_vao.render()
-            ctx.copy_framebuffer(self._resolve_fbo, self._msaa_fbo)
-            self._resolve_fbo.read_into(rgba[i], components=4)
+            if ss == 1:
+                self._colour_fbo.read_into(rgba[i], components=4)
+            else:
+                self._colour_fbo.read_into(self._big, components=4)
+                # integer-factor INTER_AREA is the exact ss x ss box average
+                cv2.resize(self._big, (W, H), dst=rgba[i], interpolation=cv2.INTER_AREA)
             _unpremultiply(rgba[i])
 
             if compute_depth:

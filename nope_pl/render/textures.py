@@ -97,6 +97,9 @@ class Texture:
     #: shortest edge split to sharpen a pattern boundary (fraction of the object diagonal)
     min_edge_fraction: float = 0.01
 
+    #: False for textures whose pattern is one colour (only noise varies): nothing to refine
+    has_pattern: bool = True
+
     def __call__(self, points: np.ndarray, scale: float = 1.0, noise: bool = True) -> np.ndarray:
         """Colours (V, 3) in [0, 1] at design-frame points (V, 3); scale = 1 / diagonal.
 
@@ -119,6 +122,7 @@ class Texture:
 class Solid(Texture):
     colour: Colour = (0.7, 0.7, 0.7)
     max_edge_fraction: float = 0.15
+    has_pattern: bool = False
 
     def _pattern(self, p: np.ndarray, scale: float) -> np.ndarray:
         return np.broadcast_to(np.asarray(self.colour, dtype=float), (len(p), 3)).copy()

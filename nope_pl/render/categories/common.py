@@ -84,6 +84,18 @@ class Materials:
         r = self.rng
         return hsv(h + r.uniform(0.3, 0.7), max(s, 0.5), 1.1 - v if abs(v - 0.5) > 0.2 else 0.9)
 
+    def distinct(self, colour: Colour, reference: Colour, min_diff: float = 0.15) -> Colour:
+        """``colour``, lightened or darkened until it differs from ``reference`` by at least
+        ``min_diff`` in some channel, so neighbouring parts stay distinguishable."""
+        c, ref = np.asarray(colour, dtype=float), np.asarray(reference, dtype=float)
+        if np.abs(c - ref).max() >= min_diff:
+            return tuple(float(x) for x in c)
+        if ref.mean() < 0.5:
+            out = np.clip(np.maximum(c, ref) + min_diff + 0.1, 0, 1)
+        else:
+            out = np.clip(np.minimum(c, ref) - min_diff - 0.1, 0, 1)
+        return tuple(float(x) for x in out)
+
     def shade(self, colour: Colour, factor: float) -> Colour:
         return tuple(float(np.clip(c * factor, 0, 1)) for c in colour)
 

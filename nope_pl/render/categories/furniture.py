@@ -46,8 +46,15 @@ def chair(rng: np.random.Generator) -> Assembly:
     frame_colour = m.wood() if wooden else m.metal()
     frame = m.grain(frame_colour, (0, 0, 1)) if wooden else m.solid(frame_colour)
     cushion = rng.random() < 0.55 or style == "office"
-    seat_colour = m.fabric() if cushion else frame_colour
-    seat_tex = m.solid(seat_colour) if cushion else m.grain(seat_colour, (1, 0, 0))
+    if cushion:
+        seat_colour = m.distinct(m.fabric(), frame_colour)
+        seat_tex = m.solid(seat_colour)
+    elif wooden:  # a wooden chair with a wooden seat
+        seat_colour = frame_colour
+        seat_tex = m.grain(seat_colour, (1, 0, 0))
+    else:  # a metal frame with a plastic or plywood seat
+        seat_colour = m.distinct(pick(rng, [m.plastic(), m.wood()]), frame_colour)
+        seat_tex = m.solid(seat_colour)
     a.add(
         "seat",
         prism(rounded_rect(sd, sw, 0.03 + 0.04 * cushion), st, "xy", (0, 0, sh - st / 2)),
@@ -386,7 +393,7 @@ def table(rng: np.random.Generator) -> Assembly:
     else:
         outline = rounded_rect(Lx, Ly, rng.uniform(0.005, 0.08))
     a.add("top", prism(outline, th, "xy", (0, 0, H - th / 2)), top)
-    leg_c = top_c if rng.random() < 0.5 else m.metal()
+    leg_c = top_c if (wooden and rng.random() < 0.5) else m.distinct(m.metal(), top_c)
     leg_tex = m.grain(leg_c, (0, 0, 1)) if leg_c == top_c and wooden else m.solid(leg_c)
     legs = "pedestal" if kind == "round" and rng.random() < 0.5 else "four"
     leg_w = rng.uniform(0.03, 0.07)
@@ -471,6 +478,7 @@ def lamp(rng: np.random.Generator) -> Assembly:
     kind = pick(rng, ["table", "floor", "desk"], p=[0.45, 0.25, 0.3])
     metal_c = pick(rng, [(0.75, 0.6, 0.3), m.metal(dark=False), (0.1, 0.1, 0.1), m.paint()])
     metal = m.solid(metal_c)
+    accent = m.solid(m.distinct(m.metal(), metal_c))  # joints, knobs: a second colour
     shade_c = pick(rng, [(0.95, 0.92, 0.82), (0.9, 0.9, 0.9), m.fabric(), m.paint()])
     shade = m.solid(shade_c, noise=0.08)
     bulb = m.solid((1.0, 0.97, 0.85), noise=0)
@@ -491,8 +499,8 @@ def lamp(rng: np.random.Generator) -> Assembly:
         for y in (0.012, -0.012):
             a.add("arm", cylinder(0.006, p0 + [0, y, 0], p1 + [0, y, 0], 8), metal)
             a.add("arm", cylinder(0.006, p1 + [0, y, 0], p2 + [0, y, 0], 8), metal)
-        a.add("joint", cylinder(0.015, p1 - [0, 0.025, 0], p1 + [0, 0.025, 0], 12), metal)
-        a.add("knob", cylinder(0.012, p0 + [0, -0.03, 0.01], p0 + [0, 0.03, 0.01], 12), metal)
+        a.add("joint", cylinder(0.015, p1 - [0, 0.025, 0], p1 + [0, 0.025, 0], 12), accent)
+        a.add("knob", cylinder(0.012, p0 + [0, -0.03, 0.01], p0 + [0, 0.03, 0.01], 12), accent)
         head_r = rng.uniform(0.06, 0.09)
         tilt = np.radians(rng.uniform(30, 70))  # head points forward and down
         axis = np.array([np.sin(tilt), 0, -np.cos(tilt)])

@@ -44,7 +44,8 @@ def rifle(rng: np.random.Generator) -> Assembly:
         m.wood() if wood else pick(rng, [(0.1, 0.1, 0.1), (0.55, 0.45, 0.3), (0.3, 0.33, 0.25)])
     )
     stock = m.grain(stock_c, (1, 0, 0)) if wood else m.solid(stock_c)
-    metal = m.solid(pick(rng, [(0.12, 0.12, 0.13), (0.25, 0.26, 0.28), (0.6, 0.6, 0.62)]))
+    metal_c = pick(rng, [(0.12, 0.12, 0.13), (0.25, 0.26, 0.28), (0.6, 0.6, 0.62)])
+    metal = m.solid(m.distinct(metal_c, stock_c))
     muzzle = L / 2
     r_barrel = rng.uniform(0.008, 0.013)
     rec_len = rng.uniform(0.18, 0.26)
@@ -168,6 +169,7 @@ def pistol(rng: np.random.Generator) -> Assembly:
     metal = m.solid(metal_c)
     wooden_grip = rng.random() < (0.6 if revolver else 0.2)
     grip_c = m.wood() if wooden_grip else pick(rng, [(0.08, 0.08, 0.08), (0.5, 0.42, 0.3), metal_c])
+    grip_c = m.distinct(grip_c, metal_c, 0.12)
     grip_tex = (
         m.grain(grip_c, (0, 0, 1))
         if wooden_grip

@@ -1,0 +1,113 @@
+"""Mesh sources beyond the procedural set: a folder of meshes and the ShapeNetCore v2 layout."""
+
+import json
+
+import numpy as np
+import pytest
+import trimesh
+
+from nope_pl.render import (
+    METADATA_NAME,
+    egl_available,
+    load_mesh_file,
+    load_record_mesh,
+    render_dataset,
+)
+from nope_pl.render.sources import folder_sources, shapenet_sources
+
+_OK, _WHY = egl_available()
+needs_gl = pytest.mark.skipif(not _OK, reason=f"EGL unavailable: {_WHY[:200]}")
+
+
+def _tall_box(axis: int, offset=(3.0, -2.0, 5.0)) -> trimesh.Trimesh:
+    extents = [0.2, 0.3, 0.4]
+    extents[axis] = 2.0  # long along ``axis``
+    m = trimesh.creation.box(extents=extents)
+    m.apply_translation(offset)
+    m.visual.vertex_colors = np.tile([200, 40, 40, 255], (len(m.vertices), 1))
+    return m
+
+
+@pytest.fixture
+def mesh_folder(tmp_path):
+    root = tmp_path / "meshes"
+    (root / "mug").mkdir(parents=True)
+    (root / "chair").mkdir()
+    (root / "widget").mkdir()
+    _tall_box(2).export(root / "mug" / "a.ply")
+    _tall_box(2, (0, 0, 0)).export(root / "mug" / "b.stl")
+    for k in range(3):
+        _tall_box(2, (k, 0, 0)).export(root / "chair" / f"c{k}.obj")
+    _tall_box(2).export(root / "widget" / "w.glb")
+    (root / "widget" / "symmetry.json").write_text(
+        json.dumps({"kind": "discrete", "axis": [0, 0, 1], "order": 2})
+    )
+    (root / "mug" / "notes.txt").write_text("not a mesh")
+    return root
+
+
+def test_file_meshes_are_normalised_and_turned_z_up(mesh_folder, tmp_path):
+    m = load_mesh_file(mesh_folder / "mug" / "a.ply")
+    v = np.asarray(m.vertices)
+    np.testing.assert_allclose((v.min(0) + v.max(0)) / 2, 0, atol=1e-9)
+    np.testing.assert_allclose(np.linalg.norm(v.max(0) - v.min(0)), 1, atol=1e-9)
+    assert np.argmax(v.max(0) - v.min(0)) == 2
+    assert np.asarray(m.visual.vertex_colors)[0, 0] == 200  # colours survive
+    # a y-up file (ShapeNet convention): its long +y axis becomes +z
+    _tall_box(1).export(tmp_path / "yup.obj")
+    v = np.asarray(load_mesh_file(tmp_path / "yup.obj", up_axis="y").vertices)
+    assert np.argmax(v.max(0) - v.min(0)) == 2
+
+
+def test_folder_sources_list_meshes_per_category(mesh_folder):
+    found = folder_sources(mesh_folder)
+    assert sorted(found) == ["chair", "mug", "widget"]
+    assert [s.obj_id for s in found["mug"]] == ["mug_a", "mug_b"]
+    assert found["widget"][0].symmetry.kind == "discrete"
+    assert found["mug"][0].symmetry.kind == "none"
+    assert found["mug"][0].mesh_source["kind"] == "file"
+
+
+@needs_gl
+def test_a_folder_renders_through_the_same_pipeline(mesh_folder, tmp_path):
+    out = render_dataset(
+        tmp_path / "ds",
+        {"train": 3, "novel_instances": 1, "unseen": 2},
+        image_size=32,
+        workers=0,
+        source="folder",
+        source_root=mesh_folder,
+        progress=False,
+    )
+    train = json.loads((out / "train" / METADATA_NAME).read_text())
+    novel = json.loads((out / "novel_instances" / METADATA_NAME).read_text())
+    unseen = json.loads((out / "unseen" / METADATA_NAME).read_text())
+    assert {r["category_name"] for r in train} == {"chair"}
+    assert len(train) == 2 and len(novel) == 1  # one of the three chairs is held out
+    assert not {r["obj_id"] for r in train} & {r["obj_id"] for r in novel}
+    assert {r["category_name"] for r in unseen} == {"mug", "widget"}
+    widget = next(r for r in unseen if r["category_name"] == "widget")
+    assert widget["category"] == "widget" and widget["symmetry"]["order"] == 2
+    mug = next(r for r in unseen if r["category_name"] == "mug")
+    assert mug["category"] == "03797390"
+    assert len(load_record_mesh(mug).faces) == 12
+
+
+def test_shapenet_layout_maps_synsets_to_names(tmp_path):
+    root = tmp_path / "ShapeNetCore.v2"
+    for synset, model in (
+        ("03797390", "m1"),
+        ("02876657", "b1"),
+        ("02876657", "b2"),
+        ("99999999", "x"),
+    ):
+        d = root / synset / model / "models"
+        d.mkdir(parents=True)
+        _tall_box(1).export(d / "model_normalized.obj")
+    found = shapenet_sources(root)
+    assert sorted(found) == ["bottle", "mug"]
+    assert [s.obj_id for s in found["bottle"]] == ["b1", "b2"]
+    assert found["bottle"][0].symmetry.kind == "continuous"  # the paper's symmetric category
+    assert found["mug"][0].mesh_source["up_axis"] == "y"
+    v = np.asarray(load_record_mesh({"mesh_source": found["mug"][0].mesh_source}).vertices)
+    assert np.argmax(v.max(0) - v.min(0)) == 2
