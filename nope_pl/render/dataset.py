@@ -295,6 +295,10 @@ def _start_method() -> str:
     return "spawn"
 
 
+def _worker_chunk(tasks: list[tuple[str, ObjectSpec]]) -> list[tuple[ObjectSpec, str | None]]:
+    return [_worker_task(t) for t in tasks]
+
+
 def _worker_task(args: tuple[str, ObjectSpec]) -> tuple[ObjectSpec, str | None]:
     split_dir, spec = args
     try:
@@ -480,22 +484,22 @@ def _run(todo, image_size: int, supersample: int, workers: int, progress: bool) 
     else:
         ctx = mp.get_context(_start_method())
         chunk = max(1, min(8, len(todo) // (4 * workers)))
+        chunks = [todo[i : i + chunk] for i in range(0, len(todo), chunk)]
         with ctx.Pool(
             workers, initializer=_worker_init, initargs=(image_size, supersample)
         ) as pool:
-            results = pool.imap_unordered(_worker_task, todo, chunksize=chunk)
-            for _ in range(len(todo)):
+            results = pool.imap_unordered(_worker_chunk, chunks)  # chunksize 1: has a timeout
+            for _ in range(len(chunks)):
                 try:
-                    _, err = results.next(timeout=TASK_TIMEOUT_S)
+                    done = results.next(timeout=TASK_TIMEOUT_S)
                 except mp.TimeoutError:
                     raise RuntimeError(
                         f"no object finished in {TASK_TIMEOUT_S} s: a worker is stuck (a GL "
                         "driver that does not survive fork? try workers=0); finished objects "
                         "are kept, re-run to resume"
                     ) from None
-                if err:
-                    failures.append(err)
-                bar.update(1)
+                failures += [err for _, err in done if err]
+                bar.update(len(done))
     bar.close()
     return failures
 

@@ -46,10 +46,12 @@ def _disc_x(centre, radius, thickness, sections=32):
     return cylinder(radius, c - h, c + h, sections)
 
 
-def _screen_content(a: Assembly, m: Materials, x, width, height, zc, yc=0.0):
+def _screen_content(a: Assembly, m: Materials, x, width, height, zc, yc=0.0, windows=True):
     """Wallpaper plus a couple of 'windows' and a task bar, so a screen shows its orientation."""
     wall = m.blend(m.glass(), m.shade(m.paint(), 0.6), freq=3, noise=0.02)
     a.add("screen", box([0.002, width, height], (x, yc, zc)), wall)
+    if not windows:
+        return
     a.add(
         "taskbar",
         box([0.003, width, height * 0.06], (x + 0.0005, yc, zc - height * 0.47)),
@@ -251,7 +253,7 @@ def telephone(rng: np.random.Generator) -> Assembly:
             rounded_rect(sw, sh, max(r - m_side, 0.002)), 0.001, "yz", (front + 0.0005, 0, h / 2)
         )
         a.add("screen_glass", screen, m.solid((0.02, 0.02, 0.03), noise=0))
-        _screen_content(a, m, front + 0.0012, sw * 0.92, sh * 0.92, h / 2)
+        _screen_content(a, m, front + 0.0012, sw * 0.92, sh * 0.92, h / 2, windows=False)
         # app icons: a grid near the top and a dock near the bottom
         rows, cols = int(rng.integers(3, 6)), 4
         icon = sw * 0.14

@@ -388,7 +388,8 @@ def table(rng: np.random.Generator) -> Assembly:
     wooden = rng.random() < 0.7
     top_c = m.wood() if wooden else m.paint()
     top = m.grain(top_c, (0, 1, 0)) if wooden else m.solid(top_c)
-    if kind == "round" or (kind == "coffee" and rng.random() < 0.3):
+    elliptic = kind == "round" or (kind == "coffee" and rng.random() < 0.3)
+    if elliptic:
         outline = superellipse(Lx / 2, Ly / 2, 2.0, 40)
     else:
         outline = rounded_rect(Lx, Ly, rng.uniform(0.005, 0.08))
@@ -409,8 +410,9 @@ def table(rng: np.random.Generator) -> Assembly:
                 leg_tex,
             )
         else:
-            for k in range(int(rng.integers(3, 5))):
-                ang = 2 * np.pi * k / 4 + rng.uniform(-0.05, 0.05)
+            n_feet = int(rng.integers(3, 5))
+            for k in range(n_feet):
+                ang = 2 * np.pi * k / n_feet + rng.uniform(-0.05, 0.05)
                 a.add(
                     "foot",
                     box([Lx * 0.32, 0.05, 0.04], (Lx * 0.16, 0, 0.02)).transformed(rotation_z(ang)),
@@ -425,7 +427,11 @@ def table(rng: np.random.Generator) -> Assembly:
             _leg(a, m, leg_tex, r * np.cos(ang), r * np.sin(ang), 0, H - th, leg_w, round_leg)
         return a
     inset = leg_w / 2 + rng.uniform(0.01, 0.06)
-    xs, ys = (Lx / 2 - inset, -Lx / 2 + inset), (Ly / 2 - inset, -Ly / 2 + inset)
+    if elliptic:  # legs on a rectangle inscribed in the ellipse
+        xs = (Lx / 2 * np.sqrt(0.5) - 0.02 - leg_w / 2, -(Lx / 2 * np.sqrt(0.5) - 0.02 - leg_w / 2))
+        ys = (Ly / 2 * np.sqrt(0.5) - 0.02 - leg_w / 2, -(Ly / 2 * np.sqrt(0.5) - 0.02 - leg_w / 2))
+    else:
+        xs, ys = (Lx / 2 - inset, -Lx / 2 + inset), (Ly / 2 - inset, -Ly / 2 + inset)
     if kind == "desk":  # a drawer pedestal on one side, legs on the other
         ped_side = pick(rng, [1, -1])
         pw = rng.uniform(0.35, 0.45)
@@ -460,15 +466,16 @@ def table(rng: np.random.Generator) -> Assembly:
     for x in xs:
         for y in ys:
             _leg(a, m, leg_tex, x, y, 0, H - th, leg_w, round_leg, rng.uniform(0.55, 1.0))
+    span_x, span_y = xs[0] - xs[1], ys[0] - ys[1]  # between leg centres
     if rng.random() < 0.5:  # apron
         ah = rng.uniform(0.05, 0.1)
         z = H - th - ah / 2
         for x in xs:
-            a.add("apron", box([0.02, Ly - 2 * inset, ah], (x, 0, z)), leg_tex)
+            a.add("apron", box([0.02, span_y, ah], (x, 0, z)), leg_tex)
         for y in ys:
-            a.add("apron", box([Lx - 2 * inset, 0.02, ah], (0, y, z)), leg_tex)
+            a.add("apron", box([span_x, 0.02, ah], (0, y, z)), leg_tex)
     if kind in ("coffee", "side") and rng.random() < 0.5:  # lower shelf
-        a.add("shelf", box([Lx - 2 * inset, Ly - 2 * inset, 0.02], (0, 0, H * 0.25)), top)
+        a.add("shelf", box([span_x + leg_w, span_y + leg_w, 0.02], (0, 0, H * 0.25)), top)
     return a
 
 

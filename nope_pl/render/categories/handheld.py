@@ -187,7 +187,9 @@ def pistol(rng: np.random.Generator) -> Assembly:
         a.add("frame", box([0.07, W * 0.7, 0.035], (-0.025, 0, -0.01)), metal)
         a.add(
             "hammer",
-            box([0.012, 0.008, 0.02], (-0.065, 0, 0.012)).transformed(rotation_y(0.3)),
+            box([0.012, 0.008, 0.02], (0, 0, 0.008)).transformed(
+                rotation_y(-0.4), (-0.058, 0, 0.006)
+            ),
             metal,
         )
         top_x, top_z = -0.05, -0.025
