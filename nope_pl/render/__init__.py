@@ -6,6 +6,7 @@ Data flow: ``CATEGORIES[name].generate(seed)`` (or a mesh file) -> normalised, c
 ``docs/dataset_format.md``; :func:`load_record_mesh` rebuilds a written object's mesh.
 """
 
+from nope_pl.render.benchmark import benchmark_render
 from nope_pl.render.categories import (
     CATEGORIES,
     SHAPENET_SYNSETS,
@@ -42,6 +43,7 @@ __all__ = [
     "TRAIN_CATEGORIES",
     "UNSEEN_CATEGORIES",
     "Category",
+    "benchmark_render",
     "DatasetRenderError",
     "EGLUnavailableError",
     "Light",

@@ -311,7 +311,15 @@ def _worker_task(args: tuple[str, ObjectSpec]) -> tuple[ObjectSpec, str | None]:
 
 
 # ------------------------------------------------------------------------------ dataset
-def _manifest(image_size: int, seed: int, source: str, source_root: str | None, supersample: int):
+def _manifest(
+    image_size: int,
+    seed: int,
+    source: str,
+    source_root: str | None,
+    supersample: int,
+    categories: list[str] | None,
+) -> dict:
+    """Settings that decide what a folder holds; a resumed run must match them."""
     return {
         "generator_version": GENERATOR_VERSION,
         "image_size": image_size,
@@ -319,6 +327,7 @@ def _manifest(image_size: int, seed: int, source: str, source_root: str | None, 
         "source": source,
         "source_root": source_root,
         "supersample": supersample,
+        "categories": None if categories is None else sorted(categories),
         "camera_distance": default_camera_distance(),
         "num_ref_views": NUM_REF_VIEWS,
         "num_query_views": NUM_QUERY_VIEWS,
@@ -425,7 +434,7 @@ def render_dataset(
     splits = [s for s in SPLITS if s in set(splits)]
     counts = _normalise_counts(objects_per_category, splits)
     root_str = None if source_root is None else str(Path(source_root).expanduser().resolve())
-    manifest = _manifest(image_size, seed, source, root_str, supersample)
+    manifest = _manifest(image_size, seed, source, root_str, supersample, categories)
     sources = _collect_sources(source, source_root, categories, up_axis)
     plans = {s: plan_split(s, counts[s], seed, sources, categories) for s in splits}
 
@@ -444,11 +453,16 @@ def render_dataset(
         images.mkdir(parents=True, exist_ok=True)
         for stale in images.glob(".tmp-*"):  # left by an interrupted run
             shutil.rmtree(stale, ignore_errors=True)
-        todo += [
-            (str(out_dir / s), spec)
-            for spec in plans[s]
-            if not (images / f"{spec.idx:06d}").is_dir()
-        ]
+        for spec in plans[s]:
+            folder = images / f"{spec.idx:06d}"
+            if not folder.is_dir():
+                todo.append((str(out_dir / s), spec))
+            elif _recorded_obj_id(folder) != spec.obj_id:
+                raise ValueError(
+                    f"{folder} holds {_recorded_obj_id(folder)!r}, the plan puts {spec.obj_id!r} "
+                    "there: the folder was written with other settings; use another --out or "
+                    "--overwrite"
+                )
     if max_objects is not None:
         todo = todo[:max_objects]
 
@@ -502,6 +516,13 @@ def _run(todo, image_size: int, supersample: int, workers: int, progress: bool) 
                 bar.update(len(done))
     bar.close()
     return failures
+
+
+def _recorded_obj_id(folder: Path) -> str | None:
+    try:
+        return json.loads((folder / RECORD_NAME).read_text()).get("obj_id")
+    except (OSError, json.JSONDecodeError):
+        return None
 
 
 def _write_metadata(split_dir: Path, plan: list[ObjectSpec]) -> None:

@@ -164,6 +164,8 @@ def test_an_object_out_of_frame_is_caught_and_not_written(tmp_path, monkeypatch)
 def test_other_settings_in_an_existing_folder_are_refused(dataset):
     with pytest.raises(ValueError, match="other settings"):
         _render(dataset, image_size=SIZE + 16)
+    with pytest.raises(ValueError, match="other settings"):  # would shift the object indices
+        _render(dataset, categories=["chair", "mug"])
 
 
 def test_plans_are_deterministic_and_larger_counts_only_append():
