@@ -26,7 +26,6 @@ import multiprocessing as mp
 import os
 import shutil
 import sys
-import time
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -546,10 +545,3 @@ def describe(out_dir: str | Path) -> str:
             n = len(json.loads(meta.read_text()))
             lines.append(f"{s}: {n} objects, {n * (NUM_REF_VIEWS + NUM_QUERY_VIEWS)} images")
     return "\n".join(lines)
-
-
-def timed_render(**kwargs) -> tuple[Path, float]:
-    """:func:`render_dataset` and its wall time in seconds (for the benchmark figures)."""
-    t0 = time.perf_counter()
-    path = render_dataset(**kwargs)
-    return path, time.perf_counter() - t0

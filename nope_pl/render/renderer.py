@@ -161,8 +161,8 @@ class RenderResult(NamedTuple):
     """Rendered views; a (4, 4) pose gives unbatched arrays (no leading N)."""
 
     rgba: np.ndarray  # (N, H, W, 4) uint8, straight alpha
-    depth: np.ndarray  # (N, H, W) float32 camera z, 0 = background
-    mask: np.ndarray  # (N, H, W) bool
+    depth: np.ndarray | None  # (N, H, W) float32 camera z, 0 = background; None: not computed
+    mask: np.ndarray  # (N, H, W) bool: depth > 0, or alpha >= 128 without depth
 
 
 _VERTEX_SHADER = """
