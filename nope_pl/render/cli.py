@@ -40,21 +40,36 @@ def build_render_parser() -> argparse.ArgumentParser:
         "and is a no-op on a complete dataset.",
         argument_default=argparse.SUPPRESS,
     )
-    p.add_argument("--config", type=Path, help="YAML file with any of the options below")
-    p.add_argument("--out", type=Path, help="dataset root (one folder per split)")
-    p.add_argument("--objects-per-category", type=int, help="objects per category, every split")
-    p.add_argument("--train", type=int, dest="n_train", help="objects per category in train")
+    p.add_argument(
+        "--config", type=Path, metavar="FILE", help="YAML file with any of the options below"
+    )
+    p.add_argument("--out", type=Path, metavar="DIR", help="dataset root (one folder per split)")
+    p.add_argument(
+        "--objects-per-category", type=int, metavar="N", help="objects per category, every split"
+    )
+    p.add_argument(
+        "--train", type=int, dest="n_train", metavar="N", help="objects per category in train"
+    )
     p.add_argument(
         "--novel-instances",
         type=int,
         dest="n_novel_instances",
+        metavar="N",
         help="objects per category in novel_instances",
     )
-    p.add_argument("--unseen", type=int, dest="n_unseen", help="objects per category in unseen")
-    p.add_argument("--splits", type=_csv, help="comma-separated subset of the splits to render")
-    p.add_argument("--image-size", type=int, help="square image side in pixels (default 128)")
-    p.add_argument("--seed", type=int, help="dataset seed (default 0)")
-    p.add_argument("--workers", type=int, help="worker processes, 0 = in-process (default 2)")
+    p.add_argument(
+        "--unseen", type=int, dest="n_unseen", metavar="N", help="objects per category in unseen"
+    )
+    p.add_argument(
+        "--splits", type=_csv, metavar="A,B", help="comma-separated subset of the splits to render"
+    )
+    p.add_argument(
+        "--image-size", type=int, metavar="S", help="square image side in pixels (default 128)"
+    )
+    p.add_argument("--seed", type=int, metavar="N", help="dataset seed (default 0)")
+    p.add_argument(
+        "--workers", type=int, metavar="N", help="worker processes, 0 = in-process (default 2)"
+    )
     p.add_argument(
         "--source",
         choices=["procedural", "folder", "shapenet"],
@@ -63,13 +78,17 @@ def build_render_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--source-root",
         type=Path,
+        metavar="DIR",
         help="folder of <category>/*.obj|ply|glb|stl, or the ShapeNetCore.v2 root",
     )
-    p.add_argument("--categories", type=_csv, help="comma-separated category names to keep")
+    p.add_argument(
+        "--categories", type=_csv, metavar="A,B", help="comma-separated category names to keep"
+    )
     p.add_argument("--up-axis", choices=["x", "y", "z"], help="up axis of folder meshes")
     p.add_argument(
         "--supersample",
         type=int,
+        metavar="K",
         help="anti-aliasing: render at this multiple of the size (default 2, 1 = off)",
     )
     p.add_argument(

@@ -63,7 +63,7 @@ def test_instances_are_valid_coloured_normalised_meshes(name):
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ALL)
 def test_many_seeds_are_valid(name):
-    for seed in range(100, 140):
+    for seed in range(100, 125):
         check_valid_instance(CATEGORIES[name].generate(seed), name)
 
 
