@@ -1,6 +1,6 @@
 # Quickstart benchmark: ~6200 images at 64 px, rendered on a 2-core CPU in well under 2 minutes.
 # python -m nope_pl render --config configs/render/quickstart.yaml
-out: data/nope_synthetic/quickstart
+out: data/quickstart   # the dataset configs/quickstart.yaml trains on
 image_size: 64
 seed: 0
 workers: 2

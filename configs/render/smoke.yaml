@@ -1,5 +1,5 @@
 # Smallest useful dataset (CI smoke tests, debugging): one object per category, 32 px.
-out: data/nope_synthetic/smoke
+out: data/smoke
 image_size: 32
 seed: 0
 workers: 1
