@@ -4,8 +4,9 @@
 # objects than the quickstart's data/quickstart, seed 0). docs/encoder.md has the full recipe:
 #   python -m nope_pl fit --config configs/encoder/nope_small_kl.yaml
 #   cp runs/encoder/nope_small_kl/version_0/export/* nope_pl/assets/encoder/nope_small_kl/
-# About 15 minutes on a 2-core CPU (bf16 autocast: ~10x faster convolutions on AMX CPUs; on a
-# CPU without bf16 support use `--trainer.precision 32-true`, much slower).
+# About 15 minutes on an otherwise idle 2-core CPU (0.65 s per step with bf16 autocast, 0.9 s
+# in float32: on a CPU without bf16 support use `--trainer.precision 32-true`). Result: PSNR
+# 31.1 dB on novel instances, 31.0 dB on unseen categories (64 px, docs/encoder.md).
 seed_everything: 0
 trainer:
   accelerator: auto

@@ -98,3 +98,41 @@ def test_embedded_encoder():
     assert 0.2 < latents.std() < 5  # scaled to roughly unit variance
     mse = (encoder.decode(latents) - image).square().mean()
     assert -10 * torch.log10(mse) > 20  # PSNR in dB
+
+
+@pytest.mark.skipif(not (embedded_encoder_dir() / "config.json").is_file(), reason="no asset")
+def test_embedded_latent_distance_grows_with_viewpoint_angle():
+    """What makes a latent useful for NOPE's L2 template matching: nearby views, nearby latents.
+
+    One object of an UNSEEN category, cameras at 60 degrees polar angle, azimuth 0..40 degrees:
+    the latent distance to the azimuth-0 view grows with the angle.
+    """
+    from nope_pl.geometry import camera_position_from_spherical, look_at
+    from nope_pl.render import (
+        Light,
+        Renderer,
+        default_camera_distance,
+        default_intrinsics,
+        egl_available,
+        load_record_mesh,
+    )
+
+    ok, why = egl_available()
+    if not ok:
+        pytest.skip(why)
+    mesh = load_record_mesh(
+        {"mesh_source": {"kind": "procedural", "category_name": "mug", "seed": 3}}
+    )
+    azimuth_deg = torch.tensor([0.0, 5.0, 10.0, 20.0, 40.0], dtype=torch.float64)
+    polar = torch.full_like(azimuth_deg, 60.0).deg2rad()
+    T = look_at(
+        camera_position_from_spherical(azimuth_deg.deg2rad(), polar, default_camera_distance())
+    )
+    with Renderer(64) as renderer:
+        rgba = renderer.render(
+            mesh, T, default_intrinsics(64), light=Light(), compute_depth=False
+        ).rgba
+    t = torch.from_numpy(rgba).permute(0, 3, 1, 2).float() / 255
+    latents = FrozenEncoder().encode(t[:, :3] * t[:, 3:4])
+    distance = (latents[1:] - latents[:1]).flatten(1).norm(dim=1)
+    assert (distance[1:] > distance[:-1]).all(), distance
