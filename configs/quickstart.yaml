@@ -7,8 +7,8 @@ seed_everything: 0
 trainer:
   accelerator: auto
   devices: 1
-  max_steps: 3000
-  val_check_interval: 1000          # validate every 1000 training steps...
+  max_steps: 2400
+  val_check_interval: 800           # validate every 800 training steps...
   check_val_every_n_epoch: null     # ...counted across epochs
   log_every_n_steps: 25
   num_sanity_val_steps: 0

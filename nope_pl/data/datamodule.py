@@ -23,7 +23,7 @@ from nope_pl.data.dataset import (
 from nope_pl.data.latent_cache import ImageEncoder, LatentCache
 from nope_pl.data.samplers import ContiguousDistributedSampler
 
-__all__ = ["RenderSpec", "PairDataModule"]
+__all__ = ["RenderSpec", "PairDataModule", "ensure_dataset"]
 
 log = logging.getLogger(__name__)
 
@@ -38,6 +38,28 @@ class RenderSpec:
     image_size: int = 64  # rendered resolution (px)
     seed: int = 0
     workers: int = 2
+
+
+def ensure_dataset(root: Path, splits: list[str], render: RenderSpec | None) -> None:
+    """Render the dataset at ``root`` when any of ``splits`` is missing (``prepare_data``)."""
+    missing = [s for s in splits if not split_exists(root, s)]
+    if not missing:
+        return
+    if render is None:
+        raise DatasetError(
+            f"{root}: split(s) {missing} not found and no `render:` spec given "
+            f"(render them with `python -m nope_pl render --out {root}`)"
+        )
+    from nope_pl.render import render_dataset
+
+    log.info("rendering dataset %s (missing splits %s)", root, missing)
+    render_dataset(
+        root,
+        objects_per_category=render.objects_per_category,
+        image_size=render.image_size,
+        seed=render.seed,
+        workers=render.workers,
+    )
 
 
 class PairDataModule(pl.LightningDataModule):
@@ -98,24 +120,7 @@ class PairDataModule(pl.LightningDataModule):
         return list(dict.fromkeys([self.train_split, *self.eval_splits]))
 
     def prepare_data(self) -> None:
-        missing = [s for s in self.all_splits if not split_exists(self.root, s)]
-        if not missing:
-            return
-        if self.render is None:
-            raise DatasetError(
-                f"{self.root}: split(s) {missing} not found and no `render:` spec given "
-                f"(render them with `python -m nope_pl render --out {self.root}`)"
-            )
-        from nope_pl.render import render_dataset
-
-        log.info("rendering dataset %s (missing splits %s)", self.root, missing)
-        render_dataset(
-            self.root,
-            objects_per_category=self.render.objects_per_category,
-            image_size=self.render.image_size,
-            seed=self.render.seed,
-            workers=self.render.workers,
-        )
+        ensure_dataset(self.root, self.all_splits, self.render)
 
     def setup(self, stage: str | None = None) -> None:
         if self.splits:

@@ -14,13 +14,11 @@ import lightning.pytorch as pl
 import torch
 from torch.utils.data import DataLoader, Dataset
 
-from nope_pl.data.datamodule import RenderSpec
+from nope_pl.data.datamodule import RenderSpec, ensure_dataset
 from nope_pl.data.dataset import (
     VIEWS_PER_KIND,
-    DatasetError,
     load_rgba,
     read_split,
-    split_exists,
     view_image_path,
 )
 
@@ -113,25 +111,7 @@ class ImageDataModule(pl.LightningDataModule):
         return list(self.val_splits)
 
     def prepare_data(self) -> None:
-        splits = [self.train_split, *self.val_splits]
-        missing = [s for s in splits if not split_exists(self.root, s)]
-        if not missing:
-            return
-        if self.render is None:
-            raise DatasetError(
-                f"{self.root}: split(s) {missing} not found and no `render:` spec given "
-                f"(render them with `python -m nope_pl render --out {self.root}`)"
-            )
-        from nope_pl.render import render_dataset
-
-        log.info("rendering dataset %s (missing splits %s)", self.root, missing)
-        render_dataset(
-            self.root,
-            objects_per_category=self.render.objects_per_category,
-            image_size=self.render.image_size,
-            seed=self.render.seed,
-            workers=self.render.workers,
-        )
+        ensure_dataset(self.root, [self.train_split, *self.val_splits], self.render)
 
     def setup(self, stage: str | None = None) -> None:
         if self.datasets:

@@ -27,7 +27,8 @@ import lightning.pytorch as pl
 import torch
 from diffusers import AutoencoderKL
 from kornia.filters import spatial_gradient
-from lightning.pytorch.utilities import rank_zero_only
+
+from nope_pl.lit.callbacks import run_dir
 
 __all__ = ["AutoencoderModule", "ExportAutoencoder", "psnr"]
 
@@ -199,15 +200,13 @@ class ExportAutoencoder(pl.Callback):
     def on_fit_start(self, trainer: pl.Trainer, pl_module: pl.LightningModule) -> None:
         self._start = time.time()
 
-    @rank_zero_only
     def on_fit_end(self, trainer: pl.Trainer, pl_module: AutoencoderModule) -> None:
         if trainer.fast_dev_run:
             return
-        out = (
-            Path(self.dirpath)
-            if self.dirpath
-            else Path(trainer.log_dir or trainer.default_root_dir) / "export"
-        )
+        # every rank: trainer.log_dir is a collective under DDP; only rank 0 writes
+        out = Path(self.dirpath) if self.dirpath else run_dir(trainer) / "export"
+        if not trainer.is_global_zero:
+            return
         std = pl_module.latent_std(trainer.datamodule.train_dataloader(), self.scaling_batches)
         vae = pl_module.vae
         vae.register_to_config(scaling_factor=1.0 / std)
