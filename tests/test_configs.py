@@ -44,3 +44,23 @@ def test_config_runs_one_batch(config, fake_dataset, tmp_path):
         pass  # kept: appearance augmentation runs on the batch as configured
     rc = main(["fit", "--config", str(config), *overrides])
     assert rc == 0
+
+
+def test_test_subcommand_reloads_a_fit_checkpoint(fake_dataset, tmp_path):
+    """`fit` then `test --ckpt_path` through the CLI: the checkpoint's hyperparameters must
+    parse back (LightningCLI re-reads them) and Table 1 is written."""
+    ae = write_tiny_autoencoder(tmp_path / "ae")
+    config = Path(__file__).parents[1] / "configs" / "quickstart.yaml"
+    common = [
+        "--trainer.accelerator=cpu", f"--trainer.default_root_dir={tmp_path / 'run'}",
+        "--trainer.logger=false", "--trainer.enable_progress_bar=false",
+        f"--data.init_args.root={fake_dataset}", "--data.init_args.render=null",
+        "--data.init_args.image_size=32", f"--model.init_args.encoder={ae}",
+        "--model.init_args.unet.base_channels=8", "--model.init_args.unet.pose_embed_dim=16",
+        "--model.init_args.test_template_level=0", "--model.init_args.test_settings=[benchmark]",
+    ]
+    assert main(["fit", "--config", str(config), "--trainer.max_steps=2",
+                 "--trainer.val_check_interval=2", *common]) == 0
+    ckpt = next((tmp_path / "run").rglob("best.ckpt"))
+    assert main(["test", "--config", str(config), f"--ckpt_path={ckpt}", *common]) == 0
+    assert (tmp_path / "run" / "results.md").read_text().count("top1 acc30") == 1

@@ -16,7 +16,13 @@ from typing import Protocol
 import torch
 from tqdm.auto import tqdm
 
-from nope_pl.data.dataset import VIEWS_PER_KIND, SplitIndex, load_rgba, rgba_to_tensors, view_image_path
+from nope_pl.data.dataset import (
+    VIEWS_PER_KIND,
+    SplitIndex,
+    load_rgba,
+    rgba_to_tensors,
+    view_image_path,
+)
 
 __all__ = ["ImageEncoder", "dataset_fingerprint", "encode_split", "LatentCache"]
 

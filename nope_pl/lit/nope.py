@@ -8,6 +8,7 @@ inherited from :class:`~nope_pl.lit.base.PoseEstimatorModule`.
 
 from __future__ import annotations
 
+import inspect
 import math
 from dataclasses import asdict
 from typing import Literal
@@ -87,7 +88,12 @@ class NopeModule(PoseEstimatorModule):
         unknown = set(test_settings) - {"benchmark", "reference_frame", "reference_frame_hint"}
         if unknown or not test_settings:
             raise ValueError(f"test_settings: unknown or empty {sorted(unknown) or test_settings}")
-        self.save_hyperparameters({**locals_hparams(locals()), "unet": asdict(unet)})
+        # plain types only (LightningCLI re-reads them with weights_only=True), and the class
+        # path so `test --ckpt_path` knows which module the checkpoint holds
+        hparams = {name: value for name, value in locals().items() if name in _INIT_ARGS}
+        self.save_hyperparameters({
+            **hparams, "unet": asdict(unet), "_class_path": f"{__name__}.{type(self).__qualname__}",
+        })
         self.encoder = FrozenEncoder(encoder, subfolder=encoder_subfolder)
         self.unet = PoseConditionedUNet(unet)
         self.loss_name = loss
@@ -211,6 +217,4 @@ class NopeModule(PoseEstimatorModule):
         )
 
 
-def locals_hparams(values: dict) -> dict:
-    """Constructor arguments for ``save_hyperparameters`` (without self/__class__)."""
-    return {k: v for k, v in values.items() if k not in ("self", "__class__", "unet")}
+_INIT_ARGS = [name for name in inspect.signature(NopeModule.__init__).parameters if name not in ("self", "unet")]
