@@ -47,7 +47,7 @@ model:
     cosine: true
     val_template_level: 0           # 25 templates: fast validation
     test_template_level: 2          # 337 templates: the paper's grid
-    chunk_size: 2048
+    chunk_size: 256
 data:
   class_path: nope_pl.data.datamodule.PairDataModule
   init_args:
