@@ -53,7 +53,8 @@ def test_test_subcommand_reloads_a_fit_checkpoint(fake_dataset, tmp_path):
     config = Path(__file__).parents[1] / "configs" / "quickstart.yaml"
     common = [
         "--trainer.accelerator=cpu", f"--trainer.default_root_dir={tmp_path / 'run'}",
-        "--trainer.logger=false", "--trainer.enable_progress_bar=false",
+        "--trainer.logger=lightning.pytorch.loggers.CSVLogger",
+        f"--trainer.logger.init_args.save_dir={tmp_path / 'logs'}",
         f"--data.init_args.root={fake_dataset}", "--data.init_args.render=null",
         "--data.init_args.image_size=32", f"--model.init_args.encoder={ae}",
         "--model.init_args.unet.base_channels=8", "--model.init_args.unet.pose_embed_dim=16",
@@ -61,6 +62,7 @@ def test_test_subcommand_reloads_a_fit_checkpoint(fake_dataset, tmp_path):
     ]
     assert main(["fit", "--config", str(config), "--trainer.max_steps=2",
                  "--trainer.val_check_interval=2", *common]) == 0
-    ckpt = next((tmp_path / "run").rglob("best.ckpt"))
+    ckpt = next((tmp_path / "logs").rglob("best.ckpt"))
     assert main(["test", "--config", str(config), f"--ckpt_path={ckpt}", *common]) == 0
-    assert (tmp_path / "run" / "results.md").read_text().count("top1 acc30") == 1
+    results = next((tmp_path / "logs").rglob("results.md"))
+    assert results.read_text().count("top1 acc30") == 1
