@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Protocol
 
 import torch
 from torch import Tensor
@@ -46,11 +47,10 @@ __all__ = [
 RENDER_OVERSAMPLING = 2
 
 
-class ImageEncoder:
-    """Protocol: ``encode(images (B, 3, S, S) in [0, 1]) -> (B, c, h, w)`` latents."""
+class ImageEncoder(Protocol):
+    """``encode(images (B, 3, S, S) in [0, 1]) -> (B, c, h, w)`` latents (FrozenEncoder is one)."""
 
-    def encode(self, images: Tensor) -> Tensor:  # pragma: no cover - protocol
-        raise NotImplementedError
+    def encode(self, images: Tensor) -> Tensor: ...
 
 
 class PixelEncoder:

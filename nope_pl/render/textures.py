@@ -15,6 +15,7 @@ recorded symmetry also holds for their appearance.
 from __future__ import annotations
 
 import colorsys
+from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -85,7 +86,7 @@ def fbm(points: np.ndarray, seed: int, octaves: int = 3) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class Texture:
+class Texture(ABC):
     """Base class: ``texture(points (V, 3)) -> colours (V, 3)`` in [0, 1]."""
 
     noise: float = 0.06  # amplitude of the low-frequency brightness noise (0 = none)
@@ -114,8 +115,9 @@ class Texture:
             colours = colours * (1 + 2 * self.noise * n)[:, None]
         return np.clip(colours, 0, 1)
 
+    @abstractmethod
     def _pattern(self, p: np.ndarray, scale: float) -> np.ndarray:
-        raise NotImplementedError
+        """(V, 3) colours in [0, 1] of the pattern at points ``p`` (V, 3)."""
 
 
 @dataclass(frozen=True)
