@@ -4,6 +4,8 @@
   reference (337 templates) and for the neighbour search — for the CPU and paper U-Nets, in
   float32 and half precision, on this machine's device. Paper (V100): 1.01 s / 0.18 s.
 - ``render``: images per second for rendering + writing (see docs/render.md).
+- ``allocator``: ``runtime`` twice in child processes, with and without the glibc malloc
+  tuning of :mod:`nope_pl.runtime`, figures side by side.
 """
 
 from __future__ import annotations
@@ -42,7 +44,7 @@ def runtime(args) -> int:
                 continue  # no fast fp16 kernels on CPU
             shape = (fields["latent_channels"], fields["latent_size"], fields["latent_size"])
             print(f"\n{config} [{dtype_name}] latent {shape} on {device}")
-            r = benchmark_retrieval(unet, shape, n_templates=None, batch=1, chunk_size=args.chunk_size,
+            r = benchmark_retrieval(unet, shape, n_templates=None, batch=args.batch, chunk_size=args.chunk_size,
                                     dtype=dtype, device=device, repeats=args.repeats, warmup=1)
             rows.append({"unet": config, "dtype": dtype_name, "device": str(device),
                          "params_M": unet.num_parameters() / 1e6, **r})
@@ -55,6 +57,31 @@ def runtime(args) -> int:
     if args.out:
         Path(args.out).write_text(json.dumps(rows, indent=2, default=str))
         print(f"\nwritten to {args.out}")
+    return 0
+
+
+def allocator(args) -> int:
+    import os
+    import subprocess
+    import sys
+    import tempfile
+
+    figures = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for tuned in ("1", "0"):
+            out = Path(tmp) / f"runtime_{tuned}.json"
+            cmd = [sys.executable, "-m", "nope_pl", "benchmark", "runtime", "--unet", *args.unet,
+                   "--dtypes", *args.dtypes, "--device", "cpu", "--batch", str(args.batch),
+                   "--chunk-size", str(args.chunk_size), "--repeats", str(args.repeats), "--out", str(out)]
+            print(f"\n== NOPE_PL_MALLOC_TUNING={tuned}: {' '.join(cmd[1:])}", flush=True)
+            subprocess.run(cmd, check=True, env={**os.environ, "NOPE_PL_MALLOC_TUNING": tuned})
+            figures[tuned] = json.loads(out.read_text())
+    print("\n| U-Net | dtype | items | malloc tuned (s) | glibc default (s) | speed-up |")
+    print("|---|---|---|---|---|---|")
+    for on, off in zip(figures["1"], figures["0"], strict=True):
+        items = on["batch"] * on["n_templates"]
+        print(f"| {Path(on['unet']).stem} | {on['dtype']} | {items} | {on['bank_s']:.3f} | "
+              f"{off['bank_s']:.3f} | {off['bank_s'] / on['bank_s']:.2f}x |")
     return 0
 
 
@@ -74,9 +101,17 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--dtypes", nargs="+", default=["float32", "bfloat16"], choices=["float32", "bfloat16", "float16"])
     r.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
     r.add_argument("--chunk-size", type=int, default=337)
+    r.add_argument("--batch", type=int, default=1, help="references per bank (x 337 templates)")
     r.add_argument("--repeats", type=int, default=3)
     r.add_argument("--out", default=None, help="also write the figures as JSON")
     r.set_defaults(fn=runtime)
+    a = sub.add_parser("allocator", help="template-bank time with vs without the malloc tuning (CPU)")
+    a.add_argument("--unet", nargs="+", default=["configs/model/unet_cpu.yaml"])
+    a.add_argument("--dtypes", nargs="+", default=["float32", "bfloat16"], choices=["float32", "bfloat16"])
+    a.add_argument("--batch", type=int, default=25)
+    a.add_argument("--chunk-size", type=int, default=1024)
+    a.add_argument("--repeats", type=int, default=2)
+    a.set_defaults(fn=allocator)
     g = sub.add_parser("render", help="images/s for rendering + writing")
     g.add_argument("--image-sizes", type=int, nargs="+", default=[128, 256])
     g.add_argument("--objects", type=int, default=20)

@@ -52,6 +52,9 @@ def main(argv: list[str] | None = None) -> int:
         print(_usage())
         return 0 if argv else 2
     name, rest = argv[0], argv[1:]
+    from nope_pl.runtime import tune_cpu_allocator
+
+    tune_cpu_allocator()
     if name in LIGHTNING_SUBCOMMANDS:
         from nope_pl.lit.cli import run_lightning_cli
 
