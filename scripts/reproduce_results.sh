@@ -19,21 +19,30 @@ $PY -m nope_pl test --config configs/quickstart.yaml --ckpt_path "$NOPE_RUN/chec
 cp "$(latest runs/quickstart/nope)/results.md" "$OUT/nope_table1.md"
 cp "$(latest runs/quickstart/nope)/results.json" "$OUT/nope_table1.json"
 
-# 2. PIZZA on the same data and DataModule
+# 2. PIZZA on the same data, DataModule, batch size and steps: the paper's axis-angle head and
+#    the 6D head (continuous; the better of the two here)
 $PY -m nope_pl fit --config configs/baselines/pizza_quickstart.yaml ${PIZZA_ARGS:-}
 PIZZA_RUN=$(latest runs/quickstart/pizza)
 $PY -m nope_pl test --config configs/baselines/pizza_quickstart.yaml --ckpt_path "$PIZZA_RUN/checkpoints/best.ckpt"
 cp "$(latest runs/quickstart/pizza)/results.md" "$OUT/pizza_table1.md"
 cp "$(latest runs/quickstart/pizza)/results.json" "$OUT/pizza_table1.json"
+$PY -m nope_pl fit --config configs/baselines/pizza_quickstart.yaml --model.init_args.rotation_head 6d ${PIZZA_ARGS:-}
+PIZZA6D_RUN=$(latest runs/quickstart/pizza)
+$PY -m nope_pl test --config configs/baselines/pizza_quickstart.yaml --model.init_args.rotation_head 6d \
+    --ckpt_path "$PIZZA6D_RUN/checkpoints/best.ckpt"
+cp "$(latest runs/quickstart/pizza)/results.md" "$OUT/pizza6d_table1.md"
+cp "$(latest runs/quickstart/pizza)/results.json" "$OUT/pizza6d_table1.json"
 
-# 3. Table 2: both models on the same occluded queries
+# 3. Reference points: what a model that ignores the images scores (identity, random template)
+$PY scripts/chance_baselines.py --root data/quickstart | tee "$OUT/chance_baselines.md"
+
+# 4. Table 2: every model on the same occluded queries
 $PY -m nope_pl sweep occlusion --ckpt "$NOPE_RUN/checkpoints/best.ckpt" --ckpt "$PIZZA_RUN/checkpoints/best.ckpt" \
-    --name NOPE --name PIZZA --ratios 0 0.05 0.1 0.15 0.2 0.25 --out "$OUT/occlusion"
+    --ckpt "$PIZZA6D_RUN/checkpoints/best.ckpt" --name NOPE --name "PIZZA axis-angle" --name "PIZZA 6D" \
+    --ratios 0 0.05 0.1 0.15 0.2 0.25 --out "$OUT/occlusion"
 
-# 4. Example pose distributions (unseen split): symmetric bottle, mug, asymmetric objects
-python_idx() { $PY -c "import json,sys; m=json.load(open('data/quickstart/unseen/metaData_shapeNet.json')); print([i for i,r in enumerate(m) if r['category_name']=='$1'][${2:-0}])"; }
-for cat in bottle mug guitar pistol clock; do
-  $PY -m nope_pl pose --ckpt "$NOPE_RUN/checkpoints/best.ckpt" --record "data/quickstart/unseen:$(python_idx $cat)" \
-      --ref-view 0 --query-view 5 --templates benchmark --out "$OUT/pose_$cat"
-done
+# 5. Why the no-hint template setting scores lower, and the example pose distributions
+$PY scripts/reference_frame_analysis.py --ckpt "$NOPE_RUN/checkpoints/best.ckpt" | tee "$OUT/reference_frame_analysis.txt"
+$PY scripts/pose_examples.py --ckpt "$NOPE_RUN/checkpoints/best.ckpt" --split-dir data/quickstart/unseen \
+    --out "$OUT/pose_examples"
 echo "results in $OUT"

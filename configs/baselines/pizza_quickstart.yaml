@@ -1,5 +1,7 @@
-# PIZZA baseline quickstart: same data as configs/quickstart.yaml (NOPE), images served, 64 px,
-# ~5 minutes on a 2-core CPU (a smoke-scale run: far from converged).
+# PIZZA baseline at NOPE's quickstart budget: the same data as configs/quickstart.yaml, the same
+# batch size (64 pairs), number of steps (2,400), warm-up and cosine schedule, so both models see
+# exactly the same training pairs. Images are served (PIZZA regresses from pixels), 64 px.
+# ~27 minutes on a 2-core CPU (0.65 s per step; NOPE trains on cached latents at 0.23 s).
 #   python -m nope_pl fit --config configs/baselines/pizza_quickstart.yaml
 # Then the same evaluation as NOPE (Table 1; PIZZA's top-3/top-5 equal its top-1):
 #   python -m nope_pl test --config configs/baselines/pizza_quickstart.yaml --ckpt_path runs/quickstart/pizza/version_0/checkpoints/best.ckpt
@@ -7,10 +9,10 @@ seed_everything: 0
 trainer:
   accelerator: auto
   devices: 1
-  max_steps: 300                    # ~0.9 s per step of 32 pairs at 64 px on 2 CPU cores
-  val_check_interval: 100           # validate every 100 training steps...
+  max_steps: 2400                   # as NOPE's quickstart
+  val_check_interval: 800           # validate every 800 training steps...
   check_val_every_n_epoch: null     # ...counted across epochs
-  log_every_n_steps: 10
+  log_every_n_steps: 25
   num_sanity_val_steps: 0
   default_root_dir: runs/quickstart
   logger:
@@ -35,7 +37,7 @@ model:
     backbone_weights_path: null     # optional local torchvision resnet18 state dict (ImageNet)
     lr: 1.0e-3                      # from scratch, short CPU run
     weight_decay: 1.0e-4
-    warmup_steps: 30
+    warmup_steps: 100
     lr_schedule: cosine
 data:                               # as configs/quickstart.yaml, but serving pixels
   class_path: nope_pl.data.datamodule.PairDataModule
@@ -47,6 +49,6 @@ data:                               # as configs/quickstart.yaml, but serving pi
       seed: 0
       workers: 2
     image_size: 64
-    batch_size: 32                  # NOPE's quickstart uses 64 (on latents); a ResNet step costs more
+    batch_size: 64                  # as NOPE's quickstart
     eval_batch_size: 125
     serve_images: true              # PIZZA regresses from pixels

@@ -63,7 +63,9 @@ class ValidationSummary(pl.Callback):
             return
         setting, by_split = next(iter(results.items()))
         header, rows = table1_rows(by_split, self.unseen_split)
-        text = (f"## validation (templates: {setting}, level {getattr(pl_module, 'val_template_level', '?')})"
+        level = getattr(pl_module, "val_template_level", None)
+        where = f"templates: {setting}, level {level}" if level is not None else f"setting: {setting}"
+        text = (f"## last validation, step {trainer.global_step} ({type(pl_module).__name__}, {where})"
                 f"\n\nAcc in %, median in degrees.\n\n{table_to_markdown(header, rows)}\n")
         ckpt = trainer.checkpoint_callback
         if ckpt is not None and ckpt.best_model_path:
