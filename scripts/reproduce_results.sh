@@ -34,7 +34,10 @@ cp "$(latest runs/quickstart/pizza)/results.md" "$OUT/pizza6d_table1.md"
 cp "$(latest runs/quickstart/pizza)/results.json" "$OUT/pizza6d_table1.json"
 
 # 3. Reference points: what a model that ignores the images scores (identity, random template)
-$PY scripts/chance_baselines.py --root data/quickstart | tee "$OUT/chance_baselines.md"
+for kind in identity random_template; do
+  $PY -m nope_pl test --config configs/baselines/prior_quickstart.yaml --model.init_args.kind $kind
+  cp "$(latest runs/quickstart/prior)/results.md" "$OUT/prior_${kind}_table1.md"
+done
 
 # 4. Table 2: every model on the same occluded queries
 $PY -m nope_pl sweep occlusion --ckpt "$NOPE_RUN/checkpoints/best.ckpt" --ckpt "$PIZZA_RUN/checkpoints/best.ckpt" \

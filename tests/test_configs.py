@@ -13,14 +13,23 @@ from fake_data import write_tiny_autoencoder
 
 from nope_pl.cli import main
 
-CONFIGS = sorted(p for p in Path(__file__).parents[1].joinpath("configs").rglob("*.yaml")
-                 if yaml.safe_load(p.read_text()).get("trainer") is not None)
+ALL_CONFIGS = sorted(p for p in Path(__file__).parents[1].joinpath("configs").rglob("*.yaml")
+                     if yaml.safe_load(p.read_text()).get("trainer") is not None)
+
+
+def _is_prior(path: Path) -> bool:
+    return yaml.safe_load(path.read_text())["model"]["class_path"].endswith("PriorBaselineModule")
+
+
+CONFIGS = [p for p in ALL_CONFIGS if not _is_prior(p)]  # trainable: fit one batch
+PRIOR_CONFIGS = [p for p in ALL_CONFIGS if _is_prior(p)]  # nothing to train: test
 
 
 def test_configs_are_found():
     names = {p.name for p in CONFIGS}
     assert {"quickstart.yaml", "paper.yaml", "pizza_quickstart.yaml", "pizza_paper.yaml",
             "nope_small_kl.yaml"} <= names
+    assert {p.name for p in PRIOR_CONFIGS} == {"prior_quickstart.yaml"}
 
 
 @pytest.mark.parametrize("config", CONFIGS, ids=lambda p: str(p.relative_to(p.parents[1])))
@@ -66,3 +75,19 @@ def test_test_subcommand_reloads_a_fit_checkpoint(fake_dataset, tmp_path):
     assert main(["test", "--config", str(config), f"--ckpt_path={ckpt}", *common]) == 0
     results = next((tmp_path / "logs").rglob("results.md"))
     assert results.read_text().count("top1 acc30") == 1
+
+
+@pytest.mark.parametrize("kind", ["identity", "random_template"])
+@pytest.mark.parametrize("config", PRIOR_CONFIGS, ids=lambda p: p.name)
+def test_prior_config_runs_test_without_checkpoint(config, kind, fake_dataset, tmp_path):
+    overrides = [
+        f"--trainer.default_root_dir={tmp_path / 'run'}",
+        "--trainer.logger=lightning.pytorch.loggers.CSVLogger",
+        f"--trainer.logger.init_args.save_dir={tmp_path / 'logs'}",
+        f"--data.init_args.root={fake_dataset}", "--data.init_args.render=null",
+        "--data.init_args.image_size=32", f"--model.init_args.kind={kind}",
+        "--model.init_args.template_level=0",
+    ]
+    assert main(["test", "--config", str(config), *overrides]) == 0
+    results = next((tmp_path / "logs").rglob("results.md")).read_text()
+    assert f"setting: {kind}" in results and results.count("top1 acc30") == 1
