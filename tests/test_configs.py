@@ -75,6 +75,16 @@ def test_test_subcommand_reloads_a_fit_checkpoint(fake_dataset, tmp_path):
     assert main(["test", "--config", str(config), f"--ckpt_path={ckpt}", *common]) == 0
     results = next((tmp_path / "logs").rglob("results.md"))
     assert results.read_text().count("top1 acc30") == 1
+    assert "setting: benchmark" in results.read_text()
+    # evaluation options on the command line win over the checkpoint's hyperparameters
+    # (LightningCLI alone would rebuild the model with the checkpoint's test_settings)
+    logs = tmp_path / "logs_override"
+    override = [a.replace(str(tmp_path / "logs"), str(logs)) for a in common
+                if not a.startswith("--model.init_args.test_settings")]
+    assert main(["test", "--config", str(config), f"--ckpt_path={ckpt}", *override,
+                 "--model.init_args.test_settings=[reference_frame_hint]"]) == 0
+    text = next(logs.rglob("results.md")).read_text()
+    assert "setting: reference_frame_hint" in text and "setting: benchmark" not in text
 
 
 @pytest.mark.parametrize("kind", ["identity", "random_template"])

@@ -57,6 +57,12 @@ class NopeModule(PoseEstimatorModule):
         use_latent_cache: encode every dataset image once (cached on disk) instead of per step.
     """
 
+    #: options that ``test --ckpt_path`` takes from the config / command line, not the checkpoint
+    EVALUATION_HPARAMS = (
+        "val_template_level", "test_template_level", "test_settings", "temperature",
+        "chunk_size", "bank_dtype", "topk", "thresholds_deg",
+    )
+
     def __init__(
         self,
         unet: UNetConfig | None = None,
