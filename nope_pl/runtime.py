@@ -5,7 +5,7 @@ fresh ``mmap`` calls and hands them back with ``munmap`` when freed. PyTorch's C
 has no cache, so a U-Net forward over a chunk of templates maps, touches and unmaps hundreds of
 MiB per call: the kernel zero-fills every page again and the process spends as much time in
 ``sys`` as in ``user`` (measured: 1.62 -> 0.89 ms per template item at chunk 1024, sys time
-12 s -> 0.2 s; ``python -m nope_pl benchmark runtime`` prints the figures). Raising the mmap
+12 s -> 0.2 s; ``python -m nope_pl benchmark allocator`` prints both side by side). Raising the mmap
 threshold and disabling trimming keeps freed blocks in the heap for reuse, which is what
 jemalloc/tcmalloc do by default. GPU runs are unaffected (CUDA has its own caching allocator).
 

@@ -16,9 +16,8 @@ import argparse
 import torch
 from tqdm import tqdm
 
-from nope_pl.data.datamodule import PairDataModule
 from nope_pl.geometry import camera_polar_deg
-from nope_pl.lit.base import load_pose_estimator
+from nope_pl.lit.base import eval_datamodule_for_checkpoint, load_pose_estimator
 from nope_pl.runtime import tune_cpu_allocator
 
 
@@ -32,11 +31,7 @@ def main() -> None:
     tune_cpu_allocator()  # as the python -m nope_pl entry point does
 
     model = load_pose_estimator(args.ckpt)
-    saved = torch.load(args.ckpt, map_location="cpu", weights_only=False)["datamodule_hyper_parameters"]
-    dm = PairDataModule(root=args.data_root or saved["root"], image_size=saved["image_size"],
-                        eval_splits=[args.split], eval_batch_size=125)
-    dm.setup("test")
-    dm.attach_latents(model.encoder)
+    dm = eval_datamodule_for_checkpoint(model, args.ckpt, args.split, args.data_root)
     below, correct_above, n_above, correct_all, total = 0, 0, 0, 0, 0
     with torch.inference_mode():
         for i, batch in enumerate(tqdm(dm.test_dataloader()[0], desc="reference_frame", unit="batch")):

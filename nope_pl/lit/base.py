@@ -18,7 +18,7 @@ from torch import nn
 from nope_pl.data.batch import PairBatch
 from nope_pl.metrics import PoseErrorMetric, PoseErrorResult, pose_error_deg
 
-__all__ = ["PosePrediction", "PoseEstimatorModule", "load_pose_estimator"]
+__all__ = ["PosePrediction", "PoseEstimatorModule", "load_pose_estimator", "eval_datamodule_for_checkpoint"]
 
 #: checkpoint key naming the LightningModule class, so tools can reload any estimator
 CLASS_KEY = "nope_pl_class"
@@ -196,3 +196,33 @@ def load_pose_estimator(path: str, map_location: str | torch.device = "cpu") -> 
     cls = getattr(importlib.import_module(module_name), class_name)
     model = cls.load_from_checkpoint(path, map_location=map_location)
     return model.eval()
+
+
+def eval_datamodule_for_checkpoint(
+    model: PoseEstimatorModule,
+    ckpt: str,
+    split: str,
+    data_root: str | None = None,
+    batch_size: int = 125,
+    device: str | torch.device = "cpu",
+):
+    """The evaluation :class:`~nope_pl.data.datamodule.PairDataModule` a checkpoint was trained
+    with (its recorded root and image size), serving pixels, set up for ``split`` alone.
+
+    ``data_root`` overrides the recorded root. Models with a latent cache (NOPE) get it
+    attached, so references are encoded once. Raises ValueError naming what is missing.
+    """
+    from nope_pl.data.datamodule import PairDataModule
+
+    saved = torch.load(ckpt, map_location="cpu", weights_only=False).get("datamodule_hyper_parameters", {})
+    root = data_root or saved.get("root")
+    if root is None:
+        raise ValueError(f"--data-root is required: checkpoint {ckpt} does not record its dataset")
+    dm = PairDataModule(root=root, image_size=saved.get("image_size", 64), eval_splits=[split],
+                        eval_batch_size=batch_size, serve_images=True)
+    dm.setup("test")
+    if split not in dm.splits:
+        raise ValueError(f"--split {split!r}: not found under {root}")
+    if hasattr(model, "encoder") and getattr(model, "use_latent_cache", False):
+        dm.attach_latents(model.encoder, device=device)
+    return dm

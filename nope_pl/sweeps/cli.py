@@ -29,26 +29,10 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def _datamodule_for(model, ckpt: str, args):
-    from nope_pl.data.datamodule import PairDataModule
-
-    saved = torch.load(ckpt, map_location="cpu", weights_only=False).get("datamodule_hyper_parameters", {})
-    root = args.data_root or saved.get("root")
-    if root is None:
-        raise SystemExit(f"--data-root is required: checkpoint {ckpt} does not record its dataset")
-    dm = PairDataModule(root=root, image_size=saved.get("image_size", 64), eval_splits=[args.split],
-                        eval_batch_size=args.batch_size, serve_images=True)
-    dm.setup("test")
-    if args.split not in dm.splits:
-        raise SystemExit(f"--split {args.split!r}: not found under {root}")
-    if hasattr(model, "encoder") and getattr(model, "use_latent_cache", False):
-        dm.attach_latents(model.encoder, device=args.device)  # references: encode once, cached
-    return dm
-
-
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
-    from nope_pl.lit.base import load_pose_estimator
+    from nope_pl.data.dataset import DatasetError
+    from nope_pl.lit.base import eval_datamodule_for_checkpoint, load_pose_estimator
     from nope_pl.reporting import table_to_csv, table_to_markdown
     from nope_pl.sweeps.occlusion import PAPER_TABLE2, run_occlusion_sweep
     from nope_pl.viz.sweep_plot import plot_occlusion_sweep
@@ -64,7 +48,14 @@ def main(argv: list[str] | None = None) -> int:
             model.test_template_level = args.template_level
         name = args.name[i] if args.name else f"{type(model).__name__.removesuffix('Module')} ({Path(ckpt).name})"
         models[name] = model
-        datamodules[name] = _datamodule_for(model, ckpt, args)
+        try:
+            datamodules[name] = eval_datamodule_for_checkpoint(
+                model, ckpt, args.split, args.data_root, args.batch_size, args.device
+            )
+        except DatasetError:
+            raise  # a broken dataset on disk: its own message names the file
+        except ValueError as e:
+            raise SystemExit(str(e)) from e
     result = run_occlusion_sweep(models, datamodules, args.split, args.ratios, args.seed, args.device)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
