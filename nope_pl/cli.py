@@ -4,11 +4,17 @@
 (``render``, ``preview``, ``pose``, ``sweep``, ``benchmark``) are plain functions
 ``main(argv: list[str]) -> int`` registered in :data:`SUBCOMMANDS` and imported lazily, so
 ``--help`` stays fast and a broken optional tool cannot break training.
+
+Errors: a :class:`~nope_pl.errors.NopeError` (bad input, checkpoint or dataset) is printed as
+one line naming the file or option, exit status 2. Any other exception is printed as one line
+too, with its type, exit status 1; ``--debug`` (anywhere on the command line) or
+``NOPE_PL_DEBUG=1`` shows the full traceback instead.
 """
 
 from __future__ import annotations
 
 import importlib
+import os
 import sys
 
 __all__ = ["SUBCOMMANDS", "main"]
@@ -46,8 +52,41 @@ def _resolve(target: str):
     return getattr(importlib.import_module(module_name), func_name)
 
 
+def _debug_requested(argv: list[str]) -> bool:
+    """Remove ``--debug`` from ``argv``; True when it or ``NOPE_PL_DEBUG`` asks for tracebacks."""
+    flag = "--debug" in argv
+    while "--debug" in argv:
+        argv.remove("--debug")
+    return flag or os.environ.get("NOPE_PL_DEBUG", "").strip() not in ("", "0", "false", "no")
+
+
+def _one_line(e: BaseException) -> str:
+    text = " ".join(str(e).split())
+    return text or type(e).__name__
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
+    debug = _debug_requested(argv)
+    if debug:
+        return _dispatch(argv)
+    from nope_pl.errors import NopeError
+
+    try:
+        return _dispatch(argv)
+    except NopeError as e:
+        print(f"error: {_one_line(e)}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    except Exception as e:  # a bug or a library's own error: still one line, traceback on request
+        print(f"error: {type(e).__name__}: {_one_line(e)} (--debug or NOPE_PL_DEBUG=1 shows the "
+              "traceback)", file=sys.stderr)
+        return 1
+
+
+def _dispatch(argv: list[str]) -> int:
     if not argv or argv[0] in ("-h", "--help"):
         print(_usage())
         return 0 if argv else 2

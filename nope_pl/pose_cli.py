@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from nope_pl.errors import NopeError
 from nope_pl.geometry import Symmetry, is_rotation
 from nope_pl.inference.images import DEFAULT_MARGIN, InputError, PreparedImage, load_image
 
@@ -592,7 +593,7 @@ def main(argv: list[str] | None = None) -> int:
         args.margin = None
     try:
         return _run(args)
-    except InputError as e:
+    except NopeError as e:  # bad input, checkpoint or dataset: one line naming it
         print(f"error: {e}", file=sys.stderr)
         return 2
     except RuntimeError as e:  # no offscreen OpenGL: say how to install it, no traceback
@@ -624,7 +625,7 @@ def _run(args: argparse.Namespace) -> int:
     for pair in pairs:
         try:
             rows.append(_summary_row(pair, runner.run(pair, out / pair.id), None))
-        except InputError as e:  # report the row and go on with the others
+        except NopeError as e:  # report the row and go on with the others
             failed += 1
             print(f"error: {e}", file=sys.stderr)
             rows.append(_summary_row(pair, None, str(e)))

@@ -17,7 +17,11 @@ import torch
 from tqdm import tqdm
 
 from nope_pl.geometry import camera_polar_deg
-from nope_pl.lit.base import eval_datamodule_for_checkpoint, load_pose_estimator
+from nope_pl.inference.checkpoint import (
+    eval_datamodule_for_checkpoint,
+    load_pose_estimator,
+    read_checkpoint,
+)
 from nope_pl.runtime import tune_cpu_allocator
 
 
@@ -30,8 +34,9 @@ def main() -> None:
     args = p.parse_args()
     tune_cpu_allocator()  # as the python -m nope_pl entry point does
 
-    model = load_pose_estimator(args.ckpt)
-    dm = eval_datamodule_for_checkpoint(model, args.ckpt, args.split, args.data_root)
+    ckpt = read_checkpoint(args.ckpt, "--ckpt")
+    model = load_pose_estimator(ckpt)
+    dm = eval_datamodule_for_checkpoint(model, ckpt, args.split, args.data_root)
     below, correct_above, n_above, correct_all, total = 0, 0, 0, 0, 0
     with torch.inference_mode():
         for i, batch in enumerate(tqdm(dm.test_dataloader()[0], desc="reference_frame", unit="batch")):

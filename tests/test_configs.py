@@ -13,8 +13,17 @@ from fake_data import write_tiny_autoencoder
 
 from nope_pl.cli import main
 
-ALL_CONFIGS = sorted(p for p in Path(__file__).parents[1].joinpath("configs").rglob("*.yaml")
-                     if yaml.safe_load(p.read_text()).get("trainer") is not None)
+CONFIG_DIR = Path(__file__).parents[1] / "configs"
+_YAMLS = sorted(CONFIG_DIR.rglob("*.yaml"))
+ALL_CONFIGS = [p for p in _YAMLS if (yaml.safe_load(p.read_text()) or {}).get("model") is not None
+               and yaml.safe_load(p.read_text()).get("trainer") is not None]
+#: experiment overlays: a `# base: configs/X.yaml` line names the config they are composed on
+#: (`fit --config BASE --config OVERLAY`); they state only what differs
+OVERLAYS = [p for p in _YAMLS if p.read_text().startswith("# base: ")]
+
+
+def _base_of(overlay: Path) -> Path:
+    return CONFIG_DIR.parent / overlay.read_text().splitlines()[0].removeprefix("# base: ").strip()
 
 
 def _is_prior(path: Path) -> bool:
@@ -32,8 +41,16 @@ def test_configs_are_found():
     assert {p.name for p in PRIOR_CONFIGS} == {"prior_quickstart.yaml"}
 
 
-@pytest.mark.parametrize("config", CONFIGS, ids=lambda p: str(p.relative_to(p.parents[1])))
-def test_config_runs_one_batch(config, fake_dataset, tmp_path):
+def _configs_to_run():
+    runs = [(c,) for c in CONFIGS]
+    runs += [(_base_of(o), o) for o in OVERLAYS]
+    return runs
+
+
+@pytest.mark.parametrize("configs", _configs_to_run(),
+                         ids=lambda ps: "+".join(str(p.relative_to(p.parents[1])) for p in ps))
+def test_config_runs_one_batch(configs, fake_dataset, tmp_path):
+    config = configs[0]
     cfg = yaml.safe_load(config.read_text())
     model_class = cfg["model"]["class_path"]
     overrides = [
@@ -51,8 +68,15 @@ def test_config_runs_one_batch(config, fake_dataset, tmp_path):
         overrides += ["--model.init_args.backbone_weights_path=null"]
     if "augment" in cfg["data"].get("init_args", {}):
         pass  # kept: appearance augmentation runs on the batch as configured
-    rc = main(["fit", "--config", str(config), *overrides])
+    config_args = [arg for c in configs for arg in ("--config", str(c))]
+    rc = main(["fit", *config_args, *overrides])
     assert rc == 0
+
+
+def test_overlays_name_an_existing_base():
+    assert OVERLAYS, "the scaling study's overlays are found"
+    for overlay in OVERLAYS:
+        assert _base_of(overlay).is_file(), overlay
 
 
 def test_test_subcommand_reloads_a_fit_checkpoint(fake_dataset, tmp_path):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -21,7 +22,11 @@ from nope_pl.data.dataset import (
     split_exists,
 )
 from nope_pl.data.latent_cache import ImageEncoder, LatentCache
-from nope_pl.data.samplers import ContiguousDistributedSampler
+from nope_pl.data.samplers import (
+    ContiguousDistributedSampler,
+    ResumableDataLoader,
+    ResumableShuffleSampler,
+)
 
 __all__ = ["RenderSpec", "PairDataModule", "ensure_dataset"]
 
@@ -182,15 +187,26 @@ class PairDataModule(pl.LightningDataModule):
         return self._dataset(name, EvalPairDataset)
 
     def train_dataloader(self) -> DataLoader:
-        return DataLoader(
-            self.train_dataset(),
+        """Shuffled pairs in an order that a mid-epoch resume continues exactly
+        (:class:`~nope_pl.data.samplers.ResumableDataLoader`)."""
+        dataset = self.train_dataset()
+        return ResumableDataLoader(
+            dataset,
             batch_size=self.batch_size,
-            shuffle=True,
+            sampler=ResumableShuffleSampler(dataset, seed=int(os.getenv("PL_GLOBAL_SEED", 0))),
             drop_last=True,
             num_workers=self.num_workers,
             collate_fn=collate_pairs,
             persistent_workers=self.num_workers > 0,
+            batches_done=self._train_batches_done,
         )
+
+    def _train_batches_done(self) -> int:
+        """Training batches processed so far in the current epoch (0 outside ``fit``)."""
+        trainer = self.trainer
+        if trainer is None:
+            return 0
+        return int(trainer.fit_loop.epoch_loop.batch_progress.current.processed)
 
     def _eval_loaders(self) -> list[DataLoader]:
         loaders = []

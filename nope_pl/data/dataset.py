@@ -19,6 +19,7 @@ import torch
 from torch.utils.data import Dataset
 
 from nope_pl.data.batch import SYMMETRY_KIND_CODES, PairBatch
+from nope_pl.errors import NopeError
 from nope_pl.geometry import Symmetry, relative_rotation
 
 __all__ = [
@@ -40,7 +41,7 @@ METADATA_NAME = "metaData_shapeNet.json"
 VIEWS_PER_KIND = 5  # 5 reference and 5 query views per object
 
 
-class DatasetError(ValueError):
+class DatasetError(NopeError):
     """A dataset on disk is missing, incomplete or malformed (the message names the file)."""
 
 

@@ -2,6 +2,8 @@
 
 - :mod:`~nope_pl.inference.images`: load RGBA / image + mask / image + box, square crop with a
   margin, black background, resize (``prepare_image``, ``load_image``).
+- :mod:`~nope_pl.inference.checkpoint`: the one checkpoint reader (weights only, read once),
+  ``load_pose_estimator``, ``eval_datamodule_for_checkpoint``.
 - :mod:`~nope_pl.inference.nope`: ``NopePoseEstimator`` (a trained checkpoint; templates
   predicted from one reference).
 - :mod:`~nope_pl.inference.cad`: ``CadPoseEstimator`` (templates = encoded renders of the
@@ -35,7 +37,13 @@ from nope_pl.inference.images import (
     read_mask,
     square_crop_box,
 )
-from nope_pl.inference.nope import NopePoseEstimator, ReferenceBank, checkpoint_image_size
+from nope_pl.inference.checkpoint import (
+    Checkpoint,
+    eval_datamodule_for_checkpoint,
+    load_pose_estimator,
+    read_checkpoint,
+)
+from nope_pl.inference.nope import NopePoseEstimator, ReferenceBank
 from nope_pl.inference.result import GroundTruth, PoseResult
 from nope_pl.inference.visual_check import render_at_prediction, save_visual_check
 
@@ -43,6 +51,7 @@ __all__ = [
     "DEFAULT_MARGIN",
     "CadPoseEstimator",
     "CadTemplates",
+    "Checkpoint",
     "GroundTruth",
     "InputError",
     "NopePoseEstimator",
@@ -51,10 +60,12 @@ __all__ = [
     "PreparedImage",
     "ReferenceBank",
     "bbox_from_mask",
-    "checkpoint_image_size",
+    "eval_datamodule_for_checkpoint",
     "load_image",
     "load_mesh",
+    "load_pose_estimator",
     "parse_bbox",
+    "read_checkpoint",
     "prepare_image",
     "read_image",
     "read_mask",

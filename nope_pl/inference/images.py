@@ -35,6 +35,8 @@ import cv2
 import numpy as np
 import torch
 
+from nope_pl.errors import NopeError
+
 __all__ = [
     "DEFAULT_MARGIN",
     "BBox",
@@ -55,7 +57,7 @@ DEFAULT_MARGIN = 0.14
 BBox = tuple[int, int, int, int]  # (x_min, y_min, x_max, y_max) pixels, max exclusive
 
 
-class InputError(ValueError):
+class InputError(NopeError):
     """An input image, mask, box or pose is unusable; the message names the file or argument."""
 
 

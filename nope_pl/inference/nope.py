@@ -24,6 +24,7 @@ import torch
 from torch import Tensor
 
 from nope_pl.geometry import assumed_reference_rotation
+from nope_pl.inference.checkpoint import read_checkpoint
 from nope_pl.inference.images import DEFAULT_MARGIN, BBox, InputError, PreparedImage, load_image
 from nope_pl.inference.result import PoseResult, RefPoseSource
 from nope_pl.retrieval import (
@@ -34,13 +35,7 @@ from nope_pl.retrieval import (
     reference_frame_templates,
 )
 
-__all__ = ["NopePoseEstimator", "ReferenceBank", "checkpoint_image_size"]
-
-
-def checkpoint_image_size(ckpt: dict) -> int | None:
-    """Training image size stored in a checkpoint by ``PairDataModule`` (None if absent)."""
-    size = (ckpt.get("datamodule_hyper_parameters") or {}).get("image_size")
-    return None if size is None else int(size)
+__all__ = ["NopePoseEstimator", "ReferenceBank"]
 
 
 @dataclass
@@ -104,16 +99,9 @@ class NopePoseEstimator:
         """
         from nope_pl.lit.nope import NopeModule
 
-        ckpt_path = Path(ckpt_path)
-        if not ckpt_path.is_file():
-            raise InputError(f"--ckpt {ckpt_path}: checkpoint not found")
-        try:
-            ckpt = torch.load(ckpt_path, map_location="cpu", weights_only=False)
-        except Exception as e:  # a truncated or foreign file
-            raise InputError(f"--ckpt {ckpt_path}: not a readable checkpoint ({e})") from e
-        stored = checkpoint_image_size(ckpt)
+        ckpt = read_checkpoint(ckpt_path, "--ckpt")  # weights only: no code runs from the file
         if image_size is None:
-            image_size = stored
+            image_size = ckpt.image_size
         if image_size is None:
             raise InputError(
                 f"--ckpt {ckpt_path}: the checkpoint does not record the training image size "
@@ -121,7 +109,7 @@ class NopePoseEstimator:
             )
         overrides = {"encoder": encoder} if encoder is not None else {}
         try:
-            model = NopeModule.load_from_checkpoint(ckpt_path, map_location="cpu", **overrides)
+            model = ckpt.build(NopeModule, **overrides)
         except FileNotFoundError as e:
             raise InputError(
                 f"--ckpt {ckpt_path}: {e} (pass --encoder to point at the encoder)"

@@ -29,6 +29,7 @@ from diffusers import AutoencoderKL
 from kornia.filters import spatial_gradient
 
 from nope_pl.lit.callbacks import run_dir
+from nope_pl.lit.resume import ResumableRngState
 
 __all__ = ["AutoencoderModule", "ExportAutoencoder", "psnr"]
 
@@ -39,7 +40,7 @@ def psnr(images: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
     return -10.0 * torch.log10(mse.clamp_min(1e-10))
 
 
-class AutoencoderModule(pl.LightningModule):
+class AutoencoderModule(ResumableRngState, pl.LightningModule):
     """Trains a diffusers ``AutoencoderKL`` (the architecture fields are its config fields).
 
     Args:

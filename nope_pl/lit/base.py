@@ -16,12 +16,12 @@ import torch
 from torch import nn
 
 from nope_pl.data.batch import PairBatch
+from nope_pl.inference.checkpoint import CLASS_KEY
+from nope_pl.lit.resume import ResumableRngState
 from nope_pl.metrics import PoseErrorMetric, PoseErrorResult, pose_error_deg
 
-__all__ = ["PosePrediction", "PoseEstimatorModule", "load_pose_estimator", "eval_datamodule_for_checkpoint"]
+__all__ = ["PosePrediction", "PoseEstimatorModule"]
 
-#: checkpoint key naming the LightningModule class, so tools can reload any estimator
-CLASS_KEY = "nope_pl_class"
 
 
 @dataclass
@@ -33,7 +33,7 @@ class PosePrediction:
     extras: dict[str, torch.Tensor] | None = None  # e.g. entropy (B,), num_modes (B,)
 
 
-class PoseEstimatorModule(pl.LightningModule):
+class PoseEstimatorModule(ResumableRngState, pl.LightningModule):
     """Base LightningModule: evaluation on the DataModule's ``eval_splits``.
 
     Args:
@@ -69,6 +69,7 @@ class PoseEstimatorModule(pl.LightningModule):
 
     # ------------------------------------------------------------------ wiring
     def on_save_checkpoint(self, checkpoint: dict) -> None:
+        super().on_save_checkpoint(checkpoint)  # + RNG states (nope_pl.lit.resume)
         checkpoint[CLASS_KEY] = f"{type(self).__module__}:{type(self).__qualname__}"
 
     def setup(self, stage: str) -> None:
@@ -179,50 +180,3 @@ class PoseEstimatorModule(pl.LightningModule):
         for name, value in (prediction.extras or {}).items():
             record[name] = value
         return {k: (v.detach().cpu() if isinstance(v, torch.Tensor) else v) for k, v in record.items()}
-
-
-def load_pose_estimator(path: str, map_location: str | torch.device = "cpu") -> PoseEstimatorModule:
-    """Reload any estimator (NOPE, PIZZA, ...) from its checkpoint, in eval mode."""
-    import importlib
-    from pathlib import Path
-
-    if not Path(path).is_file():
-        raise FileNotFoundError(f"checkpoint {path}: no such file")
-    checkpoint = torch.load(path, map_location="cpu", weights_only=False)
-    target = checkpoint.get(CLASS_KEY)
-    if target is None:
-        raise ValueError(f"checkpoint {path}: not written by a nope_pl estimator (no {CLASS_KEY!r})")
-    module_name, class_name = target.split(":")
-    cls = getattr(importlib.import_module(module_name), class_name)
-    model = cls.load_from_checkpoint(path, map_location=map_location)
-    return model.eval()
-
-
-def eval_datamodule_for_checkpoint(
-    model: PoseEstimatorModule,
-    ckpt: str,
-    split: str,
-    data_root: str | None = None,
-    batch_size: int = 125,
-    device: str | torch.device = "cpu",
-):
-    """The evaluation :class:`~nope_pl.data.datamodule.PairDataModule` a checkpoint was trained
-    with (its recorded root and image size), serving pixels, set up for ``split`` alone.
-
-    ``data_root`` overrides the recorded root. Models with a latent cache (NOPE) get it
-    attached, so references are encoded once. Raises ValueError naming what is missing.
-    """
-    from nope_pl.data.datamodule import PairDataModule
-
-    saved = torch.load(ckpt, map_location="cpu", weights_only=False).get("datamodule_hyper_parameters", {})
-    root = data_root or saved.get("root")
-    if root is None:
-        raise ValueError(f"--data-root is required: checkpoint {ckpt} does not record its dataset")
-    dm = PairDataModule(root=root, image_size=saved.get("image_size", 64), eval_splits=[split],
-                        eval_batch_size=batch_size, serve_images=True)
-    dm.setup("test")
-    if split not in dm.splits:
-        raise ValueError(f"--split {split!r}: not found under {root}")
-    if hasattr(model, "encoder") and getattr(model, "use_latent_cache", False):
-        dm.attach_latents(model.encoder, device=device)
-    return dm

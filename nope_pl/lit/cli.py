@@ -8,15 +8,29 @@ which then override the config and the command line. That is right for the archi
 it would silently ignore ``test --ckpt_path X --model.init_args.test_template_level 3``. So
 the options a module lists in ``EVALUATION_HPARAMS`` (template level, template settings,
 chunk size, ...) come from the config and the command line, not from the checkpoint.
+
+Checkpoints are read with ``weights_only=True`` (:mod:`nope_pl.inference.checkpoint`): a file
+that would run code is refused with one line, and ``trainer.fit/test(weights_only=True)`` is
+the default. ``fit --ckpt_path last`` resumes the run's latest ``last.ckpt`` *and* keeps
+logging into that run's version directory (:func:`resolve_last_checkpoint`), so a re-queued
+job that repeats its command continues where it stopped instead of starting over.
 """
 
 from __future__ import annotations
 
 import importlib
+import logging
+import re
+from pathlib import Path
+from typing import Any
 
 from lightning.pytorch.cli import LightningCLI
 
-__all__ = ["NopeLightningCLI", "run_lightning_cli"]
+from nope_pl.errors import CheckpointError
+
+__all__ = ["NopeLightningCLI", "resolve_last_checkpoint", "run_lightning_cli"]
+
+log = logging.getLogger(__name__)
 
 
 class NopeLightningCLI(LightningCLI):
@@ -30,8 +44,25 @@ class NopeLightningCLI(LightningCLI):
         kwargs.setdefault("auto_configure_optimizers", False)
         super().__init__(*args, **kwargs)
 
+    def parse_arguments(self, parser, args) -> None:
+        # LightningCLI warns whenever `args` is given while sys.argv has arguments too: always
+        # the case behind `python -m nope_pl`, which hands its own argv on
+        if isinstance(args, dict):
+            self.config = parser.parse_object(args)
+        else:
+            self.config = parser.parse_args(args)
+
+    def _prepare_subcommand_kwargs(self, subcommand: str) -> dict[str, Any]:
+        kwargs = super()._prepare_subcommand_kwargs(subcommand)
+        if "weights_only" in self._subcommand_method_arguments.get(subcommand, ()):
+            if kwargs.get("weights_only") is None:
+                kwargs["weights_only"] = True  # never run code from a checkpoint file
+        return kwargs
+
     def _parse_ckpt_path(self) -> None:
         subcommand = self.config.get("subcommand") if self.config else None
+        if subcommand:
+            self._resolve_ckpt_path(subcommand)
         model = self.config[subcommand].get("model") if subcommand else None
         keys = _evaluation_hparams(getattr(model, "class_path", None))
         init_args = getattr(model, "init_args", None)
@@ -46,6 +77,90 @@ class NopeLightningCLI(LightningCLI):
                 saved.pop(key, None)  # the checkpoint's copy would override init_args
             if model.get("init_args") is not None:
                 model["init_args"][key] = value
+
+
+    def _resolve_ckpt_path(self, subcommand: str) -> None:
+        """``last`` -> the run's latest ``last.ckpt`` (same logger version); check the file."""
+        config = self.config[subcommand]
+        ckpt_path = config.get("ckpt_path")
+        if ckpt_path is None:
+            return
+        if ckpt_path == "last":
+            found = resolve_last_checkpoint(config.get("trainer"))
+            if found is None:
+                log.warning("--ckpt_path last: no last.ckpt of this run yet; starting from step 0")
+                print("--ckpt_path last: no last.ckpt of this run yet; starting from step 0")
+                return  # Lightning's own "last" then finds nothing and starts fresh
+            path, version = found
+            print(f"--ckpt_path last: resuming {path}")
+            config["ckpt_path"] = str(path)
+            _set_first_logger_version(config.get("trainer"), version)
+            ckpt_path = str(path)
+        if ckpt_path in ("best", "hpc", "registry"):
+            return  # Lightning's own keywords
+        from nope_pl.inference.checkpoint import read_checkpoint
+
+        ckpt = read_checkpoint(ckpt_path, "--ckpt_path")  # one-line error if unsafe/unreadable
+        model = config.get("model")
+        wanted = getattr(model, "class_path", None) if model is not None else None
+        stored = ckpt.class_path or ckpt.hyper_parameters.get("_class_path")
+        if wanted and stored:
+            stored_dotted = stored.replace(":", ".")
+            if stored_dotted.rpartition(".")[2] != wanted.rpartition(".")[2]:
+                raise CheckpointError(
+                    f"--ckpt_path {ckpt_path}: holds a {stored_dotted.rpartition('.')[2]}, but the "
+                    f"config's model is {wanted.rpartition('.')[2]} (use the config it was trained with)"
+                )
+
+
+def _logger_entries(trainer_config) -> list:
+    logger = trainer_config.get("logger") if trainer_config is not None else None
+    if logger is None or logger is True or logger is False:
+        return []
+    return list(logger) if isinstance(logger, (list, tuple)) else [logger]
+
+
+def _run_dir(trainer_config) -> Path | None:
+    """``<save_dir>/<name>`` of the first logger, where its ``version_N`` folders live."""
+    entries = _logger_entries(trainer_config)
+    root = Path(trainer_config.get("default_root_dir") or ".") if trainer_config is not None else Path(".")
+    if not entries:
+        logger = trainer_config.get("logger") if trainer_config is not None else None
+        return None if logger is False else root / "lightning_logs"
+    init = entries[0].get("init_args") or {}
+    save_dir = init.get("save_dir") or root
+    name = init.get("name", "lightning_logs")
+    return Path(save_dir) / name if name else Path(save_dir)
+
+
+def resolve_last_checkpoint(trainer_config) -> tuple[Path, int | str] | None:
+    """The newest ``version_*/checkpoints/last.ckpt`` of the run a trainer config logs to.
+
+    Returns ``(path, version)`` (an int for ``version_N`` folders), or None when there is none:
+    the first attempt of a job. A fixed ``ModelCheckpoint(dirpath=...)`` is Lightning's own
+    business (its ``last`` already works there).
+    """
+    run_dir = _run_dir(trainer_config)
+    if run_dir is None or not run_dir.is_dir():
+        return None
+    found = []
+    for version_dir in run_dir.iterdir():
+        last = version_dir / "checkpoints" / "last.ckpt"
+        if version_dir.is_dir() and last.is_file():
+            found.append((last.stat().st_mtime, version_dir.name, last))
+    if not found:
+        return None
+    _, name, path = max(found)
+    match = re.fullmatch(r"version_(\d+)", name)
+    return path, (int(match.group(1)) if match else name)
+
+
+def _set_first_logger_version(trainer_config, version: int | str) -> None:
+    entries = _logger_entries(trainer_config)
+    if entries:
+        init = entries[0].get("init_args")
+        if init is not None:
+            init["version"] = version
 
 
 def _evaluation_hparams(class_path: str | None) -> tuple[str, ...]:

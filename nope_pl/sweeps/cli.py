@@ -31,8 +31,11 @@ def _parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
-    from nope_pl.data.dataset import DatasetError
-    from nope_pl.lit.base import eval_datamodule_for_checkpoint, load_pose_estimator
+    from nope_pl.inference.checkpoint import (
+        eval_datamodule_for_checkpoint,
+        load_pose_estimator,
+        read_checkpoint,
+    )
     from nope_pl.reporting import table_to_csv, table_to_markdown
     from nope_pl.sweeps.occlusion import PAPER_TABLE2, run_occlusion_sweep
     from nope_pl.viz.sweep_plot import plot_occlusion_sweep
@@ -42,20 +45,16 @@ def main(argv: list[str] | None = None) -> int:
     if args.name is not None and len(args.name) != len(args.ckpt):
         raise SystemExit(f"--name given {len(args.name)} times for {len(args.ckpt)} --ckpt")
     models, datamodules = {}, {}
-    for i, ckpt in enumerate(args.ckpt):
+    for i, ckpt_path in enumerate(args.ckpt):
+        ckpt = read_checkpoint(ckpt_path, "--ckpt")  # read once, weights only
         model = load_pose_estimator(ckpt)
         if args.template_level is not None and hasattr(model, "test_template_level"):
             model.test_template_level = args.template_level
-        name = args.name[i] if args.name else f"{type(model).__name__.removesuffix('Module')} ({Path(ckpt).name})"
+        name = args.name[i] if args.name else f"{type(model).__name__.removesuffix('Module')} ({Path(ckpt_path).name})"
         models[name] = model
-        try:
-            datamodules[name] = eval_datamodule_for_checkpoint(
-                model, ckpt, args.split, args.data_root, args.batch_size, args.device
-            )
-        except DatasetError:
-            raise  # a broken dataset on disk: its own message names the file
-        except ValueError as e:
-            raise SystemExit(str(e)) from e
+        datamodules[name] = eval_datamodule_for_checkpoint(
+            model, ckpt, args.split, args.data_root, args.batch_size, args.device
+        )
     result = run_occlusion_sweep(models, datamodules, args.split, args.ratios, args.seed, args.device)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -7,7 +7,7 @@ from fake_data import tiny_unet_config, write_tiny_autoencoder
 
 from nope_pl.cli import main
 from nope_pl.data.datamodule import PairDataModule
-from nope_pl.lit.base import load_pose_estimator
+from nope_pl.inference.checkpoint import load_pose_estimator
 from nope_pl.lit.nope import NopeModule
 from nope_pl.lit.pizza import PizzaModule
 
