@@ -16,6 +16,8 @@ from pathlib import Path
 
 import torch
 
+from nope_pl.atomic import atomic_write_text
+
 __all__ = ["main"]
 
 PAPER_RUNTIME_S = {"bank_s": 1.01, "distances_s": 0.18}
@@ -55,7 +57,7 @@ def runtime(args) -> int:
         print(f"| {Path(r['unet']).stem} | {r['dtype']} | {r['device']} | {r['params_M']:.1f} | "
               f"{r['bank_s']:.3f} | {r['distances_s']:.4f} |")
     if args.out:
-        Path(args.out).write_text(json.dumps(rows, indent=2, default=str))
+        atomic_write_text(args.out, json.dumps(rows, indent=2, default=str))
         print(f"\nwritten to {args.out}")
     return 0
 

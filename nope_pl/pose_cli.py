@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from nope_pl.atomic import atomic_path, atomic_write_json
 from nope_pl.errors import NopeError
 from nope_pl.geometry import Symmetry, is_rotation
 from nope_pl.inference.images import DEFAULT_MARGIN, InputError, PreparedImage, load_image
@@ -448,7 +449,7 @@ class PoseRunner:
         }
         out_dir.mkdir(parents=True, exist_ok=True)
         record = result.to_dict()
-        (out_dir / "pose.json").write_text(json.dumps(record, indent=2))
+        atomic_write_json(out_dir / "pose.json", record)  # strict JSON: no NaN can slip in
         if not self.args.no_figure:
             self._figures(result, ref, query, R_ref, R_query_true, out_dir, pair)
         return record
@@ -630,7 +631,7 @@ def _run(args: argparse.Namespace) -> int:
             print(f"error: {e}", file=sys.stderr)
             rows.append(_summary_row(pair, None, str(e)))
     out.mkdir(parents=True, exist_ok=True)
-    with (out / "summary.csv").open("w", newline="") as f:
+    with atomic_path(out / "summary.csv") as tmp, tmp.open("w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=SUMMARY_COLUMNS)
         writer.writeheader()
         writer.writerows(rows)

@@ -1,13 +1,58 @@
+"""Fixtures shared by the whole suite: fake datasets and a tiny trained NOPE checkpoint."""
+
 import sys
 from pathlib import Path
 
+import lightning.pytorch as pl
 import pytest
+import torch
 
 sys.path.insert(0, str(Path(__file__).parent))
+
+from fake_data import tiny_unet_config, write_fake_dataset, write_tiny_autoencoder  # noqa: E402
 
 
 @pytest.fixture
 def fake_dataset(tmp_path):
-    from fake_data import write_fake_dataset
-
     return write_fake_dataset(tmp_path / "ds")
+
+
+@pytest.fixture(scope="session")
+def tiny_dataset(tmp_path_factory):
+    """The fake dataset of ``tests/fake_data.py`` (16 px discs), shared by the session."""
+    return write_fake_dataset(tmp_path_factory.mktemp("tiny_ds") / "ds")
+
+
+@pytest.fixture(scope="session")
+def tiny_ckpt(tmp_path_factory, tiny_dataset):
+    """A NOPE checkpoint (16 px images, random tiny VAE, tiny U-Net) after 2 training steps.
+
+    Its predictions are meaningless; it exercises the whole ``pose`` path (checkpoint loading,
+    the stored image size, encoding, template prediction, matching, files) in seconds.
+    """
+    from nope_pl.data.datamodule import PairDataModule
+    from nope_pl.lit.nope import NopeModule
+
+    root = tmp_path_factory.mktemp("tiny_nope")
+    torch.manual_seed(0)
+    dm = PairDataModule(root=str(tiny_dataset), image_size=16, batch_size=8, eval_batch_size=25)
+    model = NopeModule(
+        unet=tiny_unet_config(),
+        encoder=str(write_tiny_autoencoder(root / "ae")),
+        warmup_steps=1,
+        test_template_level=0,
+        use_latent_cache=False,
+    )
+    trainer = pl.Trainer(
+        max_steps=2,
+        logger=False,
+        enable_progress_bar=False,
+        enable_checkpointing=False,
+        enable_model_summary=False,
+        limit_val_batches=0,
+        default_root_dir=root,
+    )
+    trainer.fit(model, dm)
+    ckpt = root / "tiny.ckpt"
+    trainer.save_checkpoint(ckpt)
+    return ckpt

@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import hashlib
 import logging
-import os
 from pathlib import Path
 from typing import Protocol
 
 import torch
 from tqdm.auto import tqdm
 
+from nope_pl.atomic import atomic_path
 from nope_pl.data.dataset import (
     VIEWS_PER_KIND,
     SplitIndex,
@@ -114,7 +114,6 @@ class LatentCache:
         log.info("latent cache miss: encoding split %s -> %s", split.name, path)
         latents = encode_split(split, encoder, image_size, batch_size, device, self.dtype)
         self.cache_dir.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(f".tmp{os.getpid()}")
-        torch.save(latents, tmp)
-        os.replace(tmp, path)  # atomic: an interrupted run never leaves a truncated cache file
+        with atomic_path(path) as tmp:  # an interrupted run never leaves a truncated cache file
+            torch.save(latents, tmp)
         return latents

@@ -24,6 +24,12 @@ from nope_pl.inference.cad import (
     render_at_rotation,
     render_cad_templates,
 )
+from nope_pl.inference.checkpoint import (
+    Checkpoint,
+    eval_datamodule_for_checkpoint,
+    load_pose_estimator,
+    read_checkpoint,
+)
 from nope_pl.inference.figures import save_result_figure
 from nope_pl.inference.images import (
     DEFAULT_MARGIN,
@@ -36,12 +42,6 @@ from nope_pl.inference.images import (
     read_image,
     read_mask,
     square_crop_box,
-)
-from nope_pl.inference.checkpoint import (
-    Checkpoint,
-    eval_datamodule_for_checkpoint,
-    load_pose_estimator,
-    read_checkpoint,
 )
 from nope_pl.inference.nope import NopePoseEstimator, ReferenceBank
 from nope_pl.inference.result import GroundTruth, PoseResult

@@ -137,12 +137,14 @@ def read_checkpoint(path: str | Path, option: str = "checkpoint") -> Checkpoint:
     try:
         raw = torch.load(path, map_location="cpu", weights_only=True)
     except pickle.UnpicklingError as e:
-        detail = str(e).strip().splitlines()
-        culprit = next((line.strip() for line in detail if "GLOBAL" in line or "global" in line), "")
+        lines = [line.strip() for line in str(e).splitlines() if line.strip()]
+        culprit = next((line for line in lines if "GLOBAL" in line or "global" in line), None)
+        if culprit is None:  # not a pickle of ours at all (text, garbage, another format)
+            detail = next((line for line in lines if "Unsupported" in line), lines[-1] if lines else "")
+            raise CheckpointError(f"{option} {path}: not a readable checkpoint ({detail})") from e
         raise CheckpointError(
             f"{option} {path}: refused, reading it would run code stored in the file "
-            f"({culprit or 'it is not made of tensors and plain types only'}); nope_pl loads "
-            "checkpoints with weights_only=True"
+            f"({culprit}); nope_pl loads checkpoints with weights_only=True"
         ) from e
     except Exception as e:  # truncated, not a zip/pickle, a directory...
         first = (str(e).strip().splitlines() or [type(e).__name__])[0]

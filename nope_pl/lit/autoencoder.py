@@ -28,6 +28,7 @@ import torch
 from diffusers import AutoencoderKL
 from kornia.filters import spatial_gradient
 
+from nope_pl.atomic import atomic_directory
 from nope_pl.lit.callbacks import run_dir
 from nope_pl.lit.resume import ResumableRngState
 
@@ -213,7 +214,6 @@ class ExportAutoencoder(pl.Callback):
         vae.register_to_config(scaling_factor=1.0 / std)
         # a cast copy: ModelMixin.to(dtype) warns, and the trained module stays as it is
         stored = copy.deepcopy(vae).half() if self.dtype == torch.float16 else vae
-        stored.save_pretrained(out, safe_serialization=True)
         info = {
             "scaling_factor": 1.0 / std,
             "latent_std": std,
@@ -226,4 +226,6 @@ class ExportAutoencoder(pl.Callback):
             },
             "hparams": dict(pl_module.hparams),
         }
-        (out / "export_info.json").write_text(json.dumps(info, indent=2, default=list) + "\n")
+        with atomic_directory(out) as tmp:  # a kill leaves the old export or the new one
+            stored.save_pretrained(tmp, safe_serialization=True)
+            (tmp / "export_info.json").write_text(json.dumps(info, indent=2, default=list) + "\n")

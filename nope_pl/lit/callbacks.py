@@ -1,14 +1,15 @@
-"""Callbacks: every file the training / evaluation commands write is written here."""
+"""Callbacks: every file the training / evaluation commands write is written here (atomically,
+:mod:`nope_pl.atomic`)."""
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import lightning.pytorch as pl
 import torch
 from lightning.pytorch.callbacks import BasePredictionWriter
 
+from nope_pl.atomic import atomic_path, atomic_write_json, atomic_write_text
 from nope_pl.reporting import results_to_json, table1_rows, table_to_csv, table_to_markdown
 
 __all__ = ["ResultsWriter", "ValidationSummary", "PredictionWriter", "run_dir"]
@@ -43,9 +44,9 @@ class ResultsWriter(pl.Callback):
             "checkpoint": trainer.ckpt_path,
             "settings": {s: results_to_json(r) for s, r in results.items()},
         }
-        (out / "results.json").write_text(json.dumps(payload, indent=2))
-        (out / "results.csv").write_text("\n".join(csv_parts) + "\n")
-        (out / "results.md").write_text("\n".join(md_parts))
+        atomic_write_json(out / "results.json", payload)
+        atomic_write_text(out / "results.csv", "\n".join(csv_parts) + "\n")
+        atomic_write_text(out / "results.md", "\n".join(md_parts))
         print("\n" + "\n".join(md_parts))
         print(f"results written to {out}/results.json, results.csv, results.md")
 
@@ -71,7 +72,7 @@ class ValidationSummary(pl.Callback):
         if ckpt is not None and ckpt.best_model_path:
             text += f"\nbest checkpoint: {ckpt.best_model_path} ({ckpt.monitor} = {float(ckpt.best_model_score):.2f})\n"
         out.mkdir(parents=True, exist_ok=True)
-        (out / "val_summary.md").write_text(text)
+        atomic_write_text(out / "val_summary.md", text)
         print("\n" + text)
 
 
@@ -93,7 +94,8 @@ class PredictionWriter(BasePredictionWriter):
             split = records[0]["split"]
             merged = {k: torch.cat([r[k] for r in records]) for k in records[0] if k != "split"}
             suffix = f"_rank{rank}" if trainer.world_size > 1 else ""
-            torch.save(merged, out / f"predictions_{split}{suffix}.pt")
+            with atomic_path(out / f"predictions_{split}{suffix}.pt") as tmp:
+                torch.save(merged, tmp)
             lines = ["object_idx,ref_view,query_view,category_idx,top1_error_deg,top1_score,R_pred_row_major"]
             for i in range(len(merged["object_idx"])):
                 R = " ".join(f"{v:.6f}" for v in merged["R_topk"][i, 0].flatten().tolist())
@@ -102,5 +104,5 @@ class PredictionWriter(BasePredictionWriter):
                     f"{int(merged['view_idx'][i, 1])},{int(merged['category_idx'][i])},"
                     f"{float(merged['error_deg'][i, 0]):.3f},{float(merged['scores'][i, 0]):.4f},{R}"
                 )
-            (out / f"predictions_{split}{suffix}.csv").write_text("\n".join(lines) + "\n")
+            atomic_write_text(out / f"predictions_{split}{suffix}.csv", "\n".join(lines) + "\n")
             print(f"predictions for {split} written to {out}/predictions_{split}{suffix}.csv")

@@ -52,6 +52,11 @@ class NopeLightningCLI(LightningCLI):
         else:
             self.config = parser.parse_args(args)
 
+    def instantiate_trainer(self, **kwargs: Any):
+        trainer = super().instantiate_trainer(**kwargs)
+        _install_atomic_checkpoint_io(trainer)
+        return trainer
+
     def _prepare_subcommand_kwargs(self, subcommand: str) -> dict[str, Any]:
         kwargs = super()._prepare_subcommand_kwargs(subcommand)
         if "weights_only" in self._subcommand_method_arguments.get(subcommand, ()):
@@ -111,6 +116,19 @@ class NopeLightningCLI(LightningCLI):
                     f"--ckpt_path {ckpt_path}: holds a {stored_dotted.rpartition('.')[2]}, but the "
                     f"config's model is {wanted.rpartition('.')[2]} (use the config it was trained with)"
                 )
+
+
+def _install_atomic_checkpoint_io(trainer) -> None:
+    """Checkpoints written atomically (:class:`nope_pl.atomic.AtomicCheckpointIO`) unless the
+    config chose its own checkpoint IO plugin."""
+    from lightning.fabric.plugins.io.torch_io import TorchCheckpointIO
+
+    from nope_pl.lit.resume import AtomicCheckpointIO
+
+    strategy = trainer.strategy
+    current = strategy._checkpoint_io
+    if current is None or type(current) is TorchCheckpointIO:
+        strategy.checkpoint_io = AtomicCheckpointIO()
 
 
 def _logger_entries(trainer_config) -> list:

@@ -1,4 +1,4 @@
-"""What a resumed ``fit`` needs beyond Lightning's own state: the random number generators.
+"""What a resumed ``fit`` needs beyond Lightning's own state: RNG states, whole checkpoints.
 
 Lightning restores the weights, optimizer, LR scheduler and loop counters from ``last.ckpt``;
 the training order is restored by :class:`nope_pl.data.samplers.ResumableDataLoader`. What is
@@ -19,8 +19,17 @@ from typing import Any
 
 import numpy as np
 import torch
+from lightning.fabric.plugins.io.torch_io import TorchCheckpointIO
 
-__all__ = ["RNG_KEY", "ResumableRngState", "capture_rng_states", "restore_rng_states"]
+from nope_pl.atomic import atomic_path
+
+__all__ = [
+    "RNG_KEY",
+    "AtomicCheckpointIO",
+    "ResumableRngState",
+    "capture_rng_states",
+    "restore_rng_states",
+]
 
 #: checkpoint key of the generator states
 RNG_KEY = "nope_pl_rng_states"
@@ -71,3 +80,18 @@ class ResumableRngState:
         if self._pending_rng_states is not None:
             restore_rng_states(self._pending_rng_states)
             self._pending_rng_states = None
+
+
+class AtomicCheckpointIO(TorchCheckpointIO):
+    """Lightning checkpoint writer that never leaves a truncated ``.ckpt``.
+
+    Lightning's own writer streams into the target file, so a job killed while it saves
+    ``last.ckpt`` would leave a file that cannot resume. This one writes a temporary sibling
+    and renames it into place. The CLI installs it by default.
+    """
+
+    def save_checkpoint(self, checkpoint: dict[str, Any], path, storage_options=None) -> None:
+        if storage_options is not None:
+            raise TypeError("AtomicCheckpointIO takes no storage_options")
+        with atomic_path(path) as tmp:
+            super().save_checkpoint(checkpoint, tmp)

@@ -34,6 +34,7 @@ import cv2
 import numpy as np
 import torch
 
+from nope_pl.atomic import atomic_write_text
 from nope_pl.geometry import Symmetry, sample_upper_hemisphere_poses
 from nope_pl.render.categories import TRAIN_CATEGORIES, UNSEEN_CATEGORIES
 from nope_pl.render.renderer import (
@@ -348,9 +349,7 @@ def _check_manifest(out_dir: Path, manifest: dict, overwrite: bool) -> None:
 
 
 def _atomic_write_json(path: Path, data) -> None:
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    tmp.write_text(json.dumps(data, indent=1))
-    os.replace(tmp, path)
+    atomic_write_text(path, json.dumps(data, indent=1))
 
 
 def split_is_complete(split_dir: Path, plan: list[ObjectSpec]) -> bool:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 import torch
@@ -31,6 +30,7 @@ def _parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    from nope_pl.atomic import atomic_write_json, atomic_write_text
     from nope_pl.inference.checkpoint import (
         eval_datamodule_for_checkpoint,
         load_pose_estimator,
@@ -59,13 +59,13 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     header, rows = result.table()
-    (out / "occlusion.json").write_text(json.dumps({**result.to_json(), "checkpoints": args.ckpt,
-                                                    "seed": args.seed, "paper": PAPER_TABLE2}, indent=2))
-    (out / "occlusion.csv").write_text(table_to_csv(header, rows))
+    atomic_write_json(out / "occlusion.json", {**result.to_json(), "checkpoints": args.ckpt,
+                                               "seed": args.seed, "paper": PAPER_TABLE2})
+    atomic_write_text(out / "occlusion.csv", table_to_csv(header, rows))
     md = (f"## Occlusion sweep ({args.split}, top-1, mean over categories)\n\n"
           f"Acc30 in %, median in degrees; ratio = share of the object's bbox covered.\n\n"
           f"{table_to_markdown(header, rows)}\n")
-    (out / "occlusion.md").write_text(md)
+    atomic_write_text(out / "occlusion.md", md)
     plot_occlusion_sweep(result, out / "occlusion.png", paper=PAPER_TABLE2)
     print("\n" + md)
     print(f"sweep written to {out}/occlusion.json, occlusion.csv, occlusion.md, occlusion.png")
