@@ -1,7 +1,7 @@
 """One entry point: ``python -m nope_pl <subcommand>``.
 
 ``fit``, ``validate``, ``test`` and ``predict`` are LightningCLI's; the project's own tools
-(``render``, ``preview``, ``pose``, ``sweep``, ``benchmark``) are plain functions
+(``render``, ``preview``, ``pose``, ``sweep``, ``check-data``, ``benchmark``) are plain functions
 ``main(argv: list[str]) -> int`` registered in :data:`SUBCOMMANDS` and imported lazily, so
 ``--help`` stays fast and a broken optional tool cannot break training.
 
@@ -32,6 +32,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "preview": ("nope_pl.render.cli:preview_main", "contact sheet of every category / templates"),
     "pose": ("nope_pl.pose_cli:main", "estimate the relative pose of your own ref/query images"),
     "sweep": ("nope_pl.sweeps.cli:main", "robustness sweeps (occlusion) over checkpoints"),
+    "check-data": ("nope_pl.data.validate:main", "validate a dataset folder, list every problem"),
     "benchmark": ("nope_pl.benchmarks:main", "speed benchmarks (render, template bank, matching)"),
 }
 
@@ -65,9 +66,28 @@ def _one_line(e: BaseException) -> str:
     return text or type(e).__name__
 
 
+def _one_line_warnings() -> None:
+    """The project's own warnings as ``warning: <message>`` lines, each shown every time."""
+    import warnings
+
+    from nope_pl.errors import NopeWarning
+
+    default = warnings.showwarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, NopeWarning):
+            print(f"warning: {message}", file=file or sys.stderr)
+        else:
+            default(message, category, filename, lineno, file, line)
+
+    warnings.showwarning = show
+    warnings.simplefilter("always", NopeWarning)
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     debug = _debug_requested(argv)
+    _one_line_warnings()
     if debug:
         return _dispatch(argv)
     from nope_pl.errors import NopeError

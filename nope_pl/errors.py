@@ -4,12 +4,12 @@ Every error a user can cause (a bad file, a bad option, a dataset that breaks th
 :class:`NopeError`. The entry point (:func:`nope_pl.cli.main`) prints its message as one line
 and exits with status 2; anything else is a bug and keeps its traceback under ``--debug`` (or
 ``NOPE_PL_DEBUG=1``). Each subclass is also a ``ValueError`` so that library callers who catch
-``ValueError`` keep working.
+``ValueError`` keep working. A :class:`NopeWarning` is printed as one ``warning: ...`` line.
 """
 
 from __future__ import annotations
 
-__all__ = ["CheckpointError", "NopeError"]
+__all__ = ["CheckpointError", "NopeError", "NopeWarning"]
 
 
 class NopeError(ValueError):
@@ -18,3 +18,7 @@ class NopeError(ValueError):
 
 class CheckpointError(NopeError):
     """A checkpoint file that cannot be read safely or is not of the expected kind."""
+
+
+class NopeWarning(UserWarning):
+    """An input that is accepted but probably not as meant; the CLI prints it as one line."""

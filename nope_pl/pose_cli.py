@@ -10,7 +10,9 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import re
 import sys
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -19,8 +21,14 @@ import torch
 
 from nope_pl.atomic import atomic_path, atomic_write_json
 from nope_pl.errors import NopeError
-from nope_pl.geometry import Symmetry, is_rotation
-from nope_pl.inference.images import DEFAULT_MARGIN, InputError, PreparedImage, load_image
+from nope_pl.geometry import Symmetry, pose_problem
+from nope_pl.inference.images import (
+    DEFAULT_MARGIN,
+    InputError,
+    InputWarning,
+    PreparedImage,
+    load_image,
+)
 
 __all__ = ["build_parser", "main"]
 
@@ -176,14 +184,10 @@ def read_pose_file(path: str | Path, name: str) -> torch.Tensor:
     except (OSError, ValueError) as e:
         raise InputError(f"{name} {path}: not a readable pose ({e})") from e
     M = np.asarray(M, dtype=np.float64)
-    if M.shape not in ((4, 4), (3, 3)):
-        raise InputError(
-            f"{name} {path}: expected a 4x4 T_cam_obj or a 3x3 rotation, got {M.shape}"
-        )
-    R = torch.as_tensor(M[:3, :3], dtype=torch.float64)
-    if not bool(is_rotation(R, atol=1e-3)):
-        raise InputError(f"{name} {path}: the 3x3 block is not a rotation (R R^T != I or det != 1)")
-    return R.float()
+    problem = pose_problem(M)  # the same rule as the dataset reader's
+    if problem is not None:
+        raise InputError(f"{name} {path}: {problem}")
+    return torch.as_tensor(M[:3, :3], dtype=torch.float64).float()
 
 
 @dataclass
@@ -413,14 +417,19 @@ class PoseRunner:
         """Estimate one pair, write its files, return its pose.json record."""
         w = pair.where
         try:
-            query = self._load(pair.query, pair.query_mask, pair.query_bbox, "--query")
-            ref = None
-            if pair.ref:
-                ref = self._load(pair.ref, pair.ref_mask, pair.ref_bbox, "--ref")
+            with warnings.catch_warnings():  # printed below, once every input is known good
+                warnings.simplefilter("ignore", InputWarning)
+                query = self._load(pair.query, pair.query_mask, pair.query_bbox, "--query")
+                ref = None
+                if pair.ref:
+                    ref = self._load(pair.ref, pair.ref_mask, pair.ref_bbox, "--ref")
             R_ref = self._pose(pair.ref, pair.ref_pose, "--ref-pose")
             R_query_true = self._pose(pair.query, pair.query_pose, "--query-pose")
         except InputError as e:
             raise InputError(f"{w}{e}") from e
+        for image in (ref, query):
+            for message in image.warnings if image is not None else ():
+                print(f"warning: {w}{message}", file=sys.stderr)
         if self.cad:
             result = self.estimator.estimate(query, R_ref=R_ref, reference=ref)
         else:
@@ -441,6 +450,7 @@ class PoseRunner:
                     "bbox": list(img.bbox),
                     "crop_box": list(img.crop_box),
                     "source_size": list(img.source_size),
+                    "warnings": list(img.warnings),
                 }
                 for name, img in (("ref", ref), ("query", query))
             },
@@ -577,9 +587,29 @@ def _summary_row(pair: PairSpec, record: dict | None, error: str | None) -> dict
     return row
 
 
+#: options whose values may start with "-" (boxes with negative coordinates, elevations)
+_VALUE_MAY_BE_NEGATIVE = ("--ref-bbox", "--query-bbox", "--ref-elevation-deg")
+
+
+def _attach_negative_values(argv: list[str]) -> list[str]:
+    """``--query-bbox -5,0,70,64`` -> ``--query-bbox=-5,0,70,64``: argparse would otherwise read
+    a value starting with ``-`` as an option and reject the command."""
+    out, i = [], 0
+    while i < len(argv):
+        arg = argv[i]
+        if arg in _VALUE_MAY_BE_NEGATIVE and i + 1 < len(argv) and re.match(r"-[\d.]", argv[i + 1]):
+            out.append(f"{arg}={argv[i + 1]}")
+            i += 2
+            continue
+        out.append(arg)
+        i += 1
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = parser.parse_args(_attach_negative_values(argv))
     if not 0 <= args.level <= 4:
         parser.error(f"--level {args.level}: icosphere levels are 0-4")
     if args.topk < 1:

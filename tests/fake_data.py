@@ -31,7 +31,7 @@ def write_fake_split(
             img = np.zeros((image_size, image_size, 4), np.uint8)
             c = (int(image_size * (0.3 + 0.4 * (poses[v, 0, 0] + 1) / 2)), image_size // 2)
             color = tuple(int(x) for x in rng.integers(60, 255, 3))
-            cv2.circle(img, c, image_size // 4, (*color, 255), -1)
+            cv2.circle(img, c, image_size // 5, (*color, 255), -1)  # inside the frame
             kind = "ref" if v < 5 else "query"
             cv2.imwrite(str(folder / f"{v % 5:06d}_{kind}.png"), img)
         meta.append({"category": synset, "category_name": name, "obj_id": f"{name}_{idx}",

@@ -130,7 +130,10 @@ class PairDataModule(pl.LightningDataModule):
     def setup(self, stage: str | None = None) -> None:
         if self.splits:
             return
+        from nope_pl.data.validate import require_valid_split
+
         for name in self.all_splits:
+            require_valid_split(self.root, name)  # every problem at once, before any work
             split = read_split(self.root, name)
             if name == self.train_split and self.max_train_objects is not None:
                 split = SplitIndex(

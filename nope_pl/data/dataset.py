@@ -20,7 +20,7 @@ from torch.utils.data import Dataset
 
 from nope_pl.data.batch import SYMMETRY_KIND_CODES, PairBatch
 from nope_pl.errors import NopeError
-from nope_pl.geometry import Symmetry, relative_rotation
+from nope_pl.geometry import Symmetry, pose_problem, relative_rotation
 
 __all__ = [
     "METADATA_NAME",
@@ -129,8 +129,17 @@ def read_split(root: str | Path, split: str) -> SplitIndex:
                     raise DatasetError(
                         f"{pose_path}: array {key!r} must have shape (5, 4, 4), got {shape}"
                     )
-            poses.append(np.concatenate([npz["ref"], npz["query"]]).astype(np.float64))
-            intrinsics.append(npz["K"].astype(np.float64) if "K" in npz else None)
+            T = np.concatenate([npz["ref"], npz["query"]]).astype(np.float64)
+            for v, T_v in enumerate(T):
+                problem = pose_problem(T_v)  # the rule of `pose --ref-pose`
+                if problem is not None:
+                    kind, view = ("ref", v) if v < VIEWS_PER_KIND else ("query", v - VIEWS_PER_KIND)
+                    raise DatasetError(f"{pose_path}: {kind}[{view}] (T_cam_obj) {problem}")
+            poses.append(T)
+            K_obj = npz["K"].astype(np.float64) if "K" in npz else None
+            if K_obj is not None and not np.isfinite(K_obj).all():
+                raise DatasetError(f"{pose_path}: array 'K' has non-finite entries (NaN or inf)")
+            intrinsics.append(K_obj)
     K = None if any(k is None for k in intrinsics) else torch.as_tensor(np.stack(intrinsics))
     return SplitIndex(split_root, split, records, torch.as_tensor(np.stack(poses)), K)
 

@@ -13,16 +13,18 @@ from pathlib import Path
 from typing import Protocol
 
 import torch
-from tqdm.auto import tqdm
 
-from nope_pl.atomic import atomic_path
+from nope_pl.atomic import atomic_path, atomic_write_json
 from nope_pl.data.dataset import (
+    METADATA_NAME,
     VIEWS_PER_KIND,
+    DatasetError,
     SplitIndex,
     load_rgba,
     rgba_to_tensors,
     view_image_path,
 )
+from nope_pl.progress import progress_iter
 
 __all__ = ["ImageEncoder", "dataset_fingerprint", "encode_split", "LatentCache"]
 
@@ -41,12 +43,17 @@ class ImageEncoder(Protocol):
 def dataset_fingerprint(split: SplitIndex) -> str:
     """Content hash of a split: metadata file, every poses.npz and every view PNG."""
     h = hashlib.blake2b(digest_size=16)
-    h.update((split.root / "metaData_shapeNet.json").read_bytes())
+    paths = [split.root / METADATA_NAME]
     for record in split.records:
-        folder = split.root / "images" / f"{record.idx:06d}"
-        h.update((folder / "poses.npz").read_bytes())
-        for view in range(2 * VIEWS_PER_KIND):
-            h.update(view_image_path(split.root, record.idx, view).read_bytes())
+        paths.append(split.root / "images" / f"{record.idx:06d}" / "poses.npz")
+        paths += [view_image_path(split.root, record.idx, v) for v in range(2 * VIEWS_PER_KIND)]
+    for path in paths:
+        try:
+            h.update(path.read_bytes())
+        except OSError as e:
+            raise DatasetError(f"{path}: cannot be read ({e.strerror or e}); "
+                               f"`python -m nope_pl check-data {split.root.parent}` checks the whole "
+                               "dataset") from e
     return h.hexdigest()
 
 
@@ -66,7 +73,8 @@ def encode_split(
         for v in range(2 * VIEWS_PER_KIND)
     ]
     chunks = []
-    for start in tqdm(range(0, len(paths), batch_size), desc=f"encode {split.name}", unit="batch"):
+    for start in progress_iter(range(0, len(paths), batch_size), desc=f"encode {split.name}",
+                               unit="batch"):
         images = torch.stack(
             [rgba_to_tensors(load_rgba(p, image_size))[0] for p in paths[start : start + batch_size]]
         )
@@ -116,4 +124,10 @@ class LatentCache:
         self.cache_dir.mkdir(parents=True, exist_ok=True)
         with atomic_path(path) as tmp:  # an interrupted run never leaves a truncated cache file
             torch.save(latents, tmp)
+        # what the file was made from, for `check-data` (nope_pl.data.validate)
+        atomic_write_json(path.with_suffix(".json"), {
+            "split": split.name, "dataset_fingerprint": self._fingerprints[split.root],
+            "encoder": encoder.fingerprint, "image_size": image_size, "dtype": str(self.dtype),
+            "shape": list(latents.shape),
+        })
         return latents

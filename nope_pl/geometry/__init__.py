@@ -13,8 +13,10 @@ from nope_pl.geometry.conventions import (
     spherical_from_direction,
 )
 from nope_pl.geometry.rotations import (
+    POSE_ATOL,
     is_rotation,
     matrix_to_rotation_6d,
+    pose_problem,
     rotation_6d_to_matrix,
     rotation_about_axis,
 )
@@ -32,6 +34,7 @@ from nope_pl.geometry.viewpoints import (
 
 __all__ = [
     "OBJECT_UP",
+    "POSE_ATOL",
     "Symmetry",
     "SymmetryKind",
     "assumed_reference_rotation",
@@ -44,6 +47,7 @@ __all__ = [
     "look_at",
     "make_T",
     "matrix_to_rotation_6d",
+    "pose_problem",
     "nearest_neighbour_spacing_deg",
     "opencv_to_opengl",
     "reference_frame_template_rotations",

@@ -41,3 +41,28 @@ def is_rotation(R: torch.Tensor, atol: float = 1e-5) -> torch.Tensor:
     orthogonal = (R @ R.transpose(-1, -2) - eye).abs().amax(dim=(-1, -2)) <= atol
     proper = (torch.linalg.det(R) - 1.0).abs() <= atol
     return orthogonal & proper
+
+
+#: tolerance of :func:`pose_problem` on ``R R^T - I`` and ``det R - 1`` (float32 files)
+POSE_ATOL = 1e-3
+
+
+def pose_problem(M, atol: float = POSE_ATOL) -> str | None:
+    """Why a pose matrix is unusable, or None: the one rule for every pose a user or a dataset
+    gives (``--ref-pose`` files, ``poses.npz``).
+
+    ``M`` is a 4x4 ``T_cam_obj`` or a 3x3 rotation (array-like). A usable pose has finite
+    entries, a rotation block (``R R^T = I`` and ``det R = +1`` within ``atol``), and, for a 4x4,
+    the bottom row ``[0, 0, 0, 1]``.
+    """
+    M = torch.as_tensor(M, dtype=torch.float64)
+    if M.shape not in ((4, 4), (3, 3)):
+        return f"expected a 4x4 T_cam_obj or a 3x3 rotation, got shape {tuple(M.shape)}"
+    if not bool(torch.isfinite(M).all()):
+        return "has non-finite entries (NaN or inf)"
+    if not bool(is_rotation(M[:3, :3], atol=atol)):
+        det = float(torch.linalg.det(M[:3, :3]))
+        return f"the 3x3 block is not a rotation (R R^T != I or det != 1; det = {det:.3f})"
+    if M.shape == (4, 4) and not torch.allclose(M[3], M.new_tensor([0.0, 0.0, 0.0, 1.0]), atol=atol):
+        return f"the bottom row must be [0, 0, 0, 1], got {[round(float(x), 4) for x in M[3]]}"
+    return None

@@ -23,24 +23,34 @@ crop is framed like a typical training image.
 
 Boxes are ``(x_min, y_min, x_max, y_max)`` in pixels, max exclusive (a box of the whole W x H
 image is ``(0, 0, W, H)``).
+
+Mask files: grey or RGB masks are read by their channels; an RGBA mask by its alpha when the
+alpha varies, else by its colour channels (a uniform alpha says nothing about the object).
+Inputs that cannot give a meaningful answer are errors: images under
+:data:`MIN_IMAGE_SIDE` pixels a side, objects under :data:`MIN_OBJECT_SIDE`. Inputs that work
+but probably not as meant give an :class:`InputWarning`, also listed in
+``PreparedImage.warnings`` (and ``pose.json``): a mask covering almost the whole image (a photo
+without mask or box, or an inverted mask), an object under :data:`SMALL_OBJECT_SIDE` pixels.
 """
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import cv2
 import numpy as np
 import torch
 
-from nope_pl.errors import NopeError
+from nope_pl.errors import NopeError, NopeWarning
 
 __all__ = [
     "DEFAULT_MARGIN",
     "BBox",
     "InputError",
+    "InputWarning",
     "PreparedImage",
     "bbox_from_mask",
     "load_image",
@@ -71,6 +81,7 @@ class PreparedImage:
     crop_box: BBox  # square crop in the source image (may extend past its border)
     source_size: tuple[int, int]  # (W, H) of the source image
     source: str  # file name or description, for messages and pose.json
+    warnings: list[str] = field(default_factory=list)  # accepted, but probably not as meant
 
     @property
     def image_size(self) -> int:
@@ -107,7 +118,12 @@ def read_image(path: str | Path, name: str = "image") -> np.ndarray:
 
 
 def read_mask(path: str | Path, name: str = "mask") -> np.ndarray:
-    """Read a mask file as (H, W) bool: the alpha channel of an RGBA file, else any channel > 127."""
+    """Read a mask file as (H, W) bool (object = True).
+
+    Grey or RGB: any channel > 127. RGBA: the alpha channel when it varies; when it is uniform
+    (all opaque, as in common public example sets that keep the object in the colour
+    channels), the colour channels, since a uniform alpha says nothing about the object.
+    """
     path = Path(path)
     if not path.is_file():
         raise InputError(f"{name} {path}: file not found")
@@ -116,8 +132,43 @@ def read_mask(path: str | Path, name: str = "mask") -> np.ndarray:
         raise InputError(f"{name} {path}: not a readable image")
     mask = _to_uint8(mask)
     if mask.ndim == 3:
-        mask = mask[..., 3] if mask.shape[2] == 4 else mask.max(axis=2)
+        if mask.shape[2] == 4 and mask[..., 3].min() != mask[..., 3].max():
+            mask = mask[..., 3]
+        else:
+            mask = mask[..., :3].max(axis=2)
     return mask > 127
+
+
+#: below this side (pixels) an image holds too little to estimate anything: an error
+MIN_IMAGE_SIDE = 8
+#: an object box with a side below this (pixels) is an error; below SMALL_OBJECT_SIDE a warning
+MIN_OBJECT_SIDE = 4
+SMALL_OBJECT_SIDE = 16
+#: a mask covering more than this share of the image is suspicious (inverted, or no mask at all)
+FULL_MASK_FRACTION = 0.95
+
+
+class InputWarning(NopeWarning):
+    """An image or mask that works but probably not as the user meant (printed as one line)."""
+
+
+def _input_warnings(alpha: np.ndarray, bbox: BBox, what: str, name: str) -> list[str]:
+    """Why an accepted input may give a meaningless answer (each also a warnings.warn)."""
+    H, W = alpha.shape
+    found = []
+    covered = float((alpha > 0.5).mean())
+    if covered > FULL_MASK_FRACTION:
+        found.append(
+            f"{what}: the object covers {100 * covered:.0f}% of the image; if it is a photo "
+            "with background, give the object's mask (--*-mask) or box (--*-bbox)"
+        )
+    side = min(bbox[2] - bbox[0], bbox[3] - bbox[1])
+    if side < SMALL_OBJECT_SIDE:
+        found.append(f"{name}: the object is only {bbox[2] - bbox[0]}x{bbox[3] - bbox[1]} pixels; "
+                     "the estimate rests on very little detail")
+    for message in found:
+        warnings.warn(message, InputWarning, stacklevel=3)
+    return found
 
 
 def parse_bbox(value: str | Sequence[float], name: str = "bbox") -> BBox:
@@ -200,6 +251,9 @@ def prepare_image(
     if image_size < 1:
         raise ValueError(f"image_size must be positive, got {image_size}")
     H, W = image.shape[:2]
+    if min(H, W) < MIN_IMAGE_SIDE:
+        raise InputError(f"{name}: the image is {W}x{H} pixels; at least "
+                         f"{MIN_IMAGE_SIDE}x{MIN_IMAGE_SIDE} is needed for a meaningful pose")
     rgb = _to_uint8(image[..., :3]).astype(np.float32) / 255.0
     if bbox is not None and not isinstance(bbox, tuple):
         bbox = parse_bbox(bbox, bbox_name)
@@ -238,6 +292,10 @@ def prepare_image(
             raise InputError(f"{what}: the object mask is empty (no object pixel)")
     elif not (alpha[bbox[1] : bbox[3], bbox[0] : bbox[2]] > 0.5).any():
         raise InputError(f"{what}: the object mask is empty inside {bbox_name} {bbox}")
+    if min(bbox[2] - bbox[0], bbox[3] - bbox[1]) < MIN_OBJECT_SIDE:
+        raise InputError(f"{what}: the object is {bbox[2] - bbox[0]}x{bbox[3] - bbox[1]} pixels; at "
+                         f"least {MIN_OBJECT_SIDE} pixels a side is needed for a meaningful pose")
+    notes = _input_warnings(alpha, bbox, what, name)
     if margin is None:  # the whole image, padded to a square (images framed like renders)
         side = max(W, H)
         crop_box = (
@@ -258,6 +316,7 @@ def prepare_image(
         crop_box=crop_box,
         source_size=(W, H),
         source=name,
+        warnings=notes,
     )
 
 
