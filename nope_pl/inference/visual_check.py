@@ -17,6 +17,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from torch import Tensor
 
+from nope_pl.atomic import atomic_path
 from nope_pl.inference.cad import render_at_rotation
 from nope_pl.inference.images import DEFAULT_MARGIN, PreparedImage
 from nope_pl.metrics.functional import geodesic_error_deg
@@ -75,5 +76,6 @@ def save_visual_check(
     if title:
         fig.suptitle(title, fontsize=11)
     fig.tight_layout()
-    fig.savefig(path, dpi=dpi)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=dpi)
     return path

@@ -245,10 +245,11 @@ def render_object(spec: ObjectSpec, renderer: Renderer) -> tuple[dict, np.ndarra
     return record, out.rgba, T.numpy().astype(np.float32)
 
 
-def _write_png(path: Path, rgba: np.ndarray) -> None:
+def _write_png(tmp_file: Path, rgba: np.ndarray) -> None:
+    """One view into the temporary object folder of :func:`write_object`."""
     bgra = cv2.cvtColor(rgba, cv2.COLOR_RGBA2BGRA)
-    if not cv2.imwrite(str(path), bgra, [cv2.IMWRITE_PNG_COMPRESSION, 1]):
-        raise OSError(f"could not write {path}")
+    if not cv2.imwrite(str(tmp_file), bgra, [cv2.IMWRITE_PNG_COMPRESSION, 1]):
+        raise OSError(f"could not write {tmp_file}")
 
 
 def write_object(split_dir: Path, spec: ObjectSpec, renderer: Renderer) -> dict:

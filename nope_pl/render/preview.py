@@ -11,6 +11,7 @@ import numpy as np
 import torch
 import trimesh
 
+from nope_pl.atomic import atomic_path
 from nope_pl.geometry import camera_position_from_spherical, look_at, template_poses
 from nope_pl.render.categories import CATEGORIES, TRAIN_CATEGORIES, UNSEEN_CATEGORIES
 from nope_pl.render.renderer import Renderer, default_camera_distance, default_intrinsics
@@ -38,8 +39,9 @@ def composite(rgba: np.ndarray, background: Sequence[int] = (255, 255, 255)) -> 
 def save_png(path: str | Path, rgb: np.ndarray) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    if not cv2.imwrite(str(path), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)):
-        raise OSError(f"could not write {path}")
+    with atomic_path(path) as tmp:
+        if not cv2.imwrite(str(tmp), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)):
+            raise OSError(f"could not write {path}")
     return path
 
 
@@ -147,10 +149,10 @@ def template_sheet(
         save_dir = Path(save_dir)
         save_dir.mkdir(parents=True, exist_ok=True)
         for i, im in enumerate(rgba):
-            cv2.imwrite(
-                str(save_dir / f"template_{i:04d}.png"), cv2.cvtColor(im, cv2.COLOR_RGBA2BGRA)
-            )
-        np.savez(save_dir / "template_poses.npz", T_cam_obj=T.numpy(), K=K.numpy())
+            with atomic_path(save_dir / f"template_{i:04d}.png") as tmp:
+                cv2.imwrite(str(tmp), cv2.cvtColor(im, cv2.COLOR_RGBA2BGRA))
+        with atomic_path(save_dir / "template_poses.npz") as tmp:
+            np.savez(tmp, T_cam_obj=T.numpy(), K=K.numpy())
     centre = -(T[:, :3, :3].transpose(1, 2) @ T[:, :3, 3:]).squeeze(-1)  # camera centres
     polar = torch.rad2deg(torch.acos((centre[:, 2] / centre.norm(dim=1)).clamp(-1, 1)))
     azimuth = torch.rad2deg(torch.atan2(centre[:, 1], centre[:, 0])) % 360

@@ -9,6 +9,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from nope_pl.atomic import atomic_path
+
 __all__ = ["plot_occlusion_sweep"]
 
 
@@ -34,6 +36,7 @@ def plot_occlusion_sweep(result, path: str | Path, paper: dict | None = None) ->
     ax_acc.legend(fontsize=8)
     fig.tight_layout()
     path = Path(path)
-    fig.savefig(path, dpi=120)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=120)
     plt.close(fig)
     return path
