@@ -20,10 +20,15 @@ trainer:
       init_args: {save_dir: runs/quickstart, project: nope_pl, name: quickstart, offline: true}
   callbacks:
     - class_path: lightning.pytorch.callbacks.ModelCheckpoint
-      init_args: {monitor: val/acc30, mode: max, filename: best, save_last: true}
+      init_args: {monitor: val/acc30, mode: max, filename: best, save_last: true,
+                  enable_version_counter: false}
+    - class_path: lightning.pytorch.callbacks.ModelCheckpoint   # and every 200 steps, so a
+      init_args: {every_n_train_steps: 200, save_top_k: 0, save_last: true,  # killed
+                  enable_version_counter: false}  # job resumes (fit --ckpt_path last)
     - class_path: lightning.pytorch.callbacks.LearningRateMonitor
       init_args: {logging_interval: step}
     - class_path: lightning.pytorch.callbacks.RichProgressBar
+    - class_path: nope_pl.lit.callbacks.LogProgress       # the same progress as lines in a log
     - class_path: nope_pl.lit.callbacks.ValidationSummary
     - class_path: nope_pl.lit.callbacks.ResultsWriter
 model:

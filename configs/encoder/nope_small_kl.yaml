@@ -24,6 +24,7 @@ trainer:
   callbacks:
     - class_path: lightning.pytorch.callbacks.LearningRateMonitor
       init_args: {logging_interval: step}
+    - class_path: nope_pl.lit.callbacks.LogProgress       # progress lines in a log
     - class_path: nope_pl.lit.autoencoder.ExportAutoencoder
       init_args:
         dirpath: null              # <run dir>/export

@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import sys
+import time
 from pathlib import Path
 
 import lightning.pytorch as pl
@@ -10,9 +12,10 @@ import torch
 from lightning.pytorch.callbacks import BasePredictionWriter
 
 from nope_pl.atomic import atomic_path, atomic_write_json, atomic_write_text
+from nope_pl.progress import log_interval_s, progress_line
 from nope_pl.reporting import results_to_json, table1_rows, table_to_csv, table_to_markdown
 
-__all__ = ["ResultsWriter", "ValidationSummary", "PredictionWriter", "run_dir"]
+__all__ = ["LogProgress", "PredictionWriter", "ResultsWriter", "ValidationSummary", "run_dir"]
 
 
 def run_dir(trainer: pl.Trainer) -> Path:
@@ -106,3 +109,77 @@ class PredictionWriter(BasePredictionWriter):
                 )
             atomic_write_text(out / f"predictions_{split}{suffix}.csv", "\n".join(lines) + "\n")
             print(f"predictions for {split} written to {out}/predictions_{split}{suffix}.csv")
+
+
+class LogProgress(pl.Callback):
+    """Progress lines for logs: when stdout is not a terminal (a SLURM or ``nohup`` log), where
+    the rich progress bar prints nothing, one line at most every ``interval_s`` seconds
+    (default ``NOPE_PL_PROGRESS_S`` or 30) for training, validation and test::
+
+        fit: 400/2400 step (17%), 4.3 step/s, 0:07:45 left, train/loss 0.2130
+
+    On a terminal it stays silent and leaves the display to the progress bar.
+    """
+
+    def __init__(self, interval_s: float | None = None, force: bool = False) -> None:
+        self.interval_s = interval_s
+        self.force = force
+        self._start = self._last = 0.0
+        self._eval_start = self._eval_last = 0.0
+        self._eval_done = 0
+
+    @property
+    def _active(self) -> bool:
+        return self.force or not sys.stdout.isatty()
+
+    def _interval(self) -> float:
+        return log_interval_s() if self.interval_s is None else self.interval_s
+
+    def on_train_start(self, trainer, pl_module) -> None:
+        self._start = self._last = time.monotonic()
+        self._first_step = trainer.global_step
+
+    def on_train_batch_end(self, trainer, pl_module, outputs, batch, batch_idx) -> None:
+        if not self._active or not trainer.is_global_zero:
+            return
+        now = time.monotonic()
+        step, total = trainer.global_step, trainer.max_steps if trainer.max_steps > 0 else None
+        if now - self._last < self._interval() and step != total and step != self._first_step + 1:
+            return
+        self._last = now
+        loss = trainer.callback_metrics.get("train/loss")
+        extra = f"train/loss {float(loss):.4f}" if loss is not None else ""
+        # the rate counts this attempt's steps only (a resumed run starts past 0)
+        line = progress_line("fit", step - self._first_step, None if total is None else total - self._first_step,
+                             "step", now - self._start, extra)
+        if self._first_step:
+            line = line.replace("fit: ", f"fit (resumed at {self._first_step}, now {step}): ", 1)
+        print(line, flush=True)
+
+    def _eval_begin(self) -> None:
+        self._eval_start = self._eval_last = time.monotonic()
+        self._eval_done = 0
+
+    def _eval_batch(self, trainer, stage: str) -> None:
+        if not self._active or not trainer.is_global_zero:
+            return
+        self._eval_done += 1
+        now = time.monotonic()
+        loaders = trainer.num_val_batches if stage == "validate" else trainer.num_test_batches
+        total = int(sum(loaders)) if loaders and all(n != float("inf") for n in loaders) else None
+        if now - self._eval_last >= self._interval() or self._eval_done == total:
+            self._eval_last = now
+            print(progress_line(stage, self._eval_done, total, "batch", now - self._eval_start), flush=True)
+
+    def on_validation_start(self, trainer, pl_module) -> None:
+        self._eval_begin()
+
+    def on_validation_batch_end(self, trainer, pl_module, outputs, batch, batch_idx, dataloader_idx=0) -> None:
+        if not trainer.sanity_checking:
+            self._eval_batch(trainer, "validate")
+
+    def on_test_start(self, trainer, pl_module) -> None:
+        self._eval_begin()
+
+    def on_test_batch_end(self, trainer, pl_module, outputs, batch, batch_idx, dataloader_idx=0) -> None:
+        self._eval_batch(trainer, "test")

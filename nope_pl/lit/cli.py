@@ -93,7 +93,6 @@ class NopeLightningCLI(LightningCLI):
         if ckpt_path == "last":
             found = resolve_last_checkpoint(config.get("trainer"))
             if found is None:
-                log.warning("--ckpt_path last: no last.ckpt of this run yet; starting from step 0")
                 print("--ckpt_path last: no last.ckpt of this run yet; starting from step 0")
                 return  # Lightning's own "last" then finds nothing and starts fresh
             path, version = found

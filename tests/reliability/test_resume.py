@@ -36,6 +36,7 @@ trainer:
   callbacks:
     - class_path: lightning.pytorch.callbacks.ModelCheckpoint
       init_args: {{every_n_train_steps: {EVERY}, save_top_k: 0, save_last: true}}
+    - class_path: nope_pl.lit.callbacks.LogProgress
     - class_path: kill_at_step.KillAtStep
       init_args: {{step: {KILL_AT}, marker: {marker}}}
 """
@@ -88,6 +89,8 @@ def test_sigkill_then_same_command_resumes_exactly(fake_dataset, tmp_path):
     second = _fit(tmp_path, fake_dataset, ae, tmp_path / "logs", marker)
     assert second.returncode == 0, second.stderr[-3000:]
     assert f"--ckpt_path last: resuming {last}" in second.stdout
+    # stdout is a pipe here, as in a cluster log: progress lines, the resumed step named
+    assert "fit (resumed at 8, now 9): 1/24 step" in second.stdout, second.stdout[-2000:]
     # same run directory: no second version was started
     assert sorted(p.name for p in (tmp_path / "logs" / "nope").iterdir()) == ["version_0"]
 
