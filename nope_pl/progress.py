@@ -17,7 +17,7 @@ import time
 from collections.abc import Iterable, Iterator
 from typing import TypeVar
 
-__all__ = ["log_interval_s", "progress_iter", "progress_line"]
+__all__ = ["Progress", "log_interval_s", "progress_iter", "progress_line"]
 
 T = TypeVar("T")
 
@@ -48,6 +48,52 @@ def progress_line(desc: str, done: int, total: int | None, unit: str, elapsed: f
     return f"{text}, {extra}" if extra else text
 
 
+class Progress:
+    """A counter shown as a tqdm bar on a terminal, as periodic lines elsewhere.
+
+    ``update(n)`` after every ``n`` finished items, ``close()`` at the end (or use it as a
+    context manager). ``disable=True`` shows nothing.
+    """
+
+    def __init__(self, total: int | None, desc: str, unit: str = "it", file=None,
+                 disable: bool = False) -> None:
+        self.total, self.desc, self.unit = total, desc, unit
+        self.file = file or sys.stderr
+        self.disable = disable
+        self.done = 0
+        self._bar = None
+        if not disable and getattr(self.file, "isatty", lambda: False)():
+            from tqdm.auto import tqdm
+
+            self._bar = tqdm(total=total, desc=desc, unit=unit, file=self.file)
+        self._interval = log_interval_s()
+        self._start = self._last = time.monotonic()
+
+    def update(self, n: int = 1) -> None:
+        self.done += n
+        if self.disable:
+            return
+        if self._bar is not None:
+            self._bar.update(n)
+            return
+        now = time.monotonic()
+        first = self.done == n
+        if first or now - self._last >= self._interval or self.done == self.total:
+            print(progress_line(self.desc, self.done, self.total, self.unit, now - self._start),
+                  file=self.file, flush=True)
+            self._last = now
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+
+    def __enter__(self) -> Progress:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
 def progress_iter(
     iterable: Iterable[T],
     desc: str,
@@ -55,25 +101,13 @@ def progress_iter(
     total: int | None = None,
     file=None,
 ) -> Iterator[T]:
-    """Iterate with a tqdm bar on a terminal, or periodic plain lines in a log."""
-    file = file or sys.stderr
+    """Iterate with a :class:`Progress` (a tqdm bar on a terminal, periodic lines in a log)."""
     if total is None:
         try:
             total = len(iterable)  # type: ignore[arg-type]
         except TypeError:
             total = None
-    if getattr(file, "isatty", lambda: False)():
-        from tqdm.auto import tqdm
-
-        yield from tqdm(iterable, desc=desc, unit=unit, total=total, file=file)
-        return
-    interval = log_interval_s()
-    start = last = time.monotonic()
-    done = 0
-    for item in iterable:
-        yield item
-        done += 1
-        now = time.monotonic()
-        if done == 1 or now - last >= interval or (total is not None and done == total):
-            print(progress_line(desc, done, total, unit, now - start), file=file, flush=True)
-            last = now
+    with Progress(total, desc, unit, file) as progress:
+        for item in iterable:
+            yield item
+            progress.update(1)

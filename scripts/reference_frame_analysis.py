@@ -14,7 +14,6 @@ from __future__ import annotations
 import argparse
 
 import torch
-from tqdm import tqdm
 
 from nope_pl.geometry import camera_polar_deg
 from nope_pl.inference.checkpoint import (
@@ -22,6 +21,7 @@ from nope_pl.inference.checkpoint import (
     load_pose_estimator,
     read_checkpoint,
 )
+from nope_pl.progress import progress_iter
 from nope_pl.runtime import tune_cpu_allocator
 
 
@@ -39,7 +39,7 @@ def main() -> None:
     dm = eval_datamodule_for_checkpoint(model, ckpt, args.split, args.data_root)
     below, correct_above, n_above, correct_all, total = 0, 0, 0, 0, 0
     with torch.inference_mode():
-        for i, batch in enumerate(tqdm(dm.test_dataloader()[0], desc="reference_frame", unit="batch")):
+        for i, batch in enumerate(progress_iter(dm.test_dataloader()[0], desc="reference_frame", unit="batch")):
             if args.max_batches is not None and i >= args.max_batches:
                 break
             prediction = model.predict_topk(batch, 1, "reference_frame")

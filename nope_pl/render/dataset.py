@@ -478,12 +478,12 @@ def render_dataset(
 
 
 def _run(todo, image_size: int, supersample: int, workers: int, progress: bool) -> list[str]:
-    from tqdm import tqdm
+    from nope_pl.progress import Progress
 
     failures: list[str] = []
     if not todo:
         return failures
-    bar = tqdm(total=len(todo), unit="obj", desc="render", disable=not progress, smoothing=0.05)
+    bar = Progress(len(todo), "render", "obj", disable=not progress)
     if workers <= 0:
         _worker_init(image_size, supersample)
         try:

@@ -12,12 +12,12 @@ import dataclasses
 from dataclasses import dataclass
 
 import torch
-from tqdm.auto import tqdm
 
 from nope_pl.data.datamodule import PairDataModule
 from nope_pl.data.occlusion import GaussianNoiseOcclusion, occlusion_sample_ids
 from nope_pl.lit.base import PoseEstimatorModule
 from nope_pl.metrics import PoseErrorMetric, PoseErrorResult
+from nope_pl.progress import progress_iter
 
 __all__ = ["PAPER_TABLE2", "SweepResult", "run_occlusion_sweep"]
 
@@ -83,7 +83,7 @@ def evaluate_under_occlusion(
     lookup = torch.tensor([categories.index(c) if c in categories else -1 for c in datamodule.category_names])
     setting = model.eval_settings("test")[0]
     loader = datamodule.test_dataloader()[datamodule.eval_splits.index(split)]
-    for batch in tqdm(loader, desc=f"occlusion sweep {type(model).__name__}", unit="batch"):
+    for batch in progress_iter(loader, desc=f"occlusion sweep {type(model).__name__}", unit="batch"):
         batch = batch.to(device)
         ids = occlusion_sample_ids(batch.object_idx, batch.view_idx[:, 1])
         for r in ratios:
