@@ -134,6 +134,11 @@ def read_checkpoint(path: str | Path, option: str = "checkpoint") -> Checkpoint:
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"{option} {path}: checkpoint not found")
+    with path.open("rb") as f:
+        magic = f.read(2)
+    if magic not in (b"PK", b"\x80\x02"):  # torch.save's zip archive, or its legacy pickle
+        raise CheckpointError(f"{option} {path}: not a readable checkpoint (not a file written "
+                              "by torch.save / Lightning)")
     try:
         raw = torch.load(path, map_location="cpu", weights_only=True)
     except pickle.UnpicklingError as e:
