@@ -2,7 +2,7 @@
 
 Without a hint the templates cover the full sphere of viewing directions around the reference
 camera (642 at level 2), half of them below the object's horizon, where no training or test
-query camera ever is (DESIGN.md: upper hemisphere only). This script counts, on one split, how
+query camera ever is (docs/conventions.md: upper hemisphere only). This script counts, on one split, how
 often the top-1 template of that setting puts the query camera below the horizon, and the
 top-1 Acc30 of the pairs whose answer stays above it. Figures are printed, nothing is written.
 

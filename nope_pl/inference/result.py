@@ -3,7 +3,7 @@
 Two kinds of template banks give two kinds of candidate rotations (``PoseResult.frame``):
 
 - ``"relative"`` (NOPE: templates predicted from the reference): each candidate is an
-  ``R_query_ref`` (reference camera -> query camera, DESIGN.md). The query's absolute rotation
+  ``R_query_ref`` (reference camera -> query camera, docs/conventions.md). The query's absolute rotation
   follows only when the reference pose is known: ``R_query = R_query_ref @ R_ref``.
 - ``"absolute"`` (CAD templates: true renders of the object): each candidate is an
   ``R_query`` (object -> query camera). The relative rotation follows when a reference pose is

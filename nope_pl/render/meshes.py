@@ -1,6 +1,6 @@
 """Mesh preparation shared by every mesh source: shading normals, colours, normalisation.
 
-The benchmark's object frame (DESIGN.md): +z up, the mesh centred on its bounding-box centre
+The benchmark's object frame (docs/conventions.md): +z up, the mesh centred on its bounding-box centre
 and scaled to a bounding-box diagonal of 1. Meshes leave this module as ``trimesh.Trimesh``
 objects built with ``process=False`` (trimesh's vertex merging would undo the crease split),
 carrying per-vertex RGBA colours and per-vertex normals that the renderer uses as they are.
