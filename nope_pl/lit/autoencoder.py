@@ -31,6 +31,7 @@ from kornia.filters import spatial_gradient
 from nope_pl.atomic import atomic_directory
 from nope_pl.lit.callbacks import run_dir
 from nope_pl.lit.resume import ResumableRngState
+from nope_pl.lit.schedule import total_training_steps, warmup_cosine_scheduler
 
 __all__ = ["AutoencoderModule", "ExportAutoencoder", "psnr"]
 
@@ -140,22 +141,11 @@ class AutoencoderModule(ResumableRngState, pl.LightningModule):
         optimizer = torch.optim.AdamW(
             self.vae.parameters(), lr=self.lr, weight_decay=self.weight_decay
         )
-        total = max(int(self.trainer.estimated_stepping_batches), 1) if self._trainer else 1
-        warmup = min(self.warmup_steps, total)
-
-        def factor(step: int) -> float:
-            if step < warmup:
-                return (step + 1) / warmup
-            progress = min((step - warmup) / max(total - warmup, 1), 1.0)
-            return self.min_lr_ratio + (1 - self.min_lr_ratio) * 0.5 * (
-                1 + math.cos(math.pi * progress)
-            )
-
-        scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, factor)
-        return {
-            "optimizer": optimizer,
-            "lr_scheduler": {"scheduler": scheduler, "interval": "step"},
-        }
+        total = max(total_training_steps(self) or 1, 1)
+        schedule = warmup_cosine_scheduler(
+            optimizer, min(self.warmup_steps, total), total, min_ratio=self.min_lr_ratio
+        )
+        return {"optimizer": optimizer, "lr_scheduler": schedule}
 
     @torch.no_grad()
     def latent_std(self, dataloader, max_batches: int = 50) -> float:

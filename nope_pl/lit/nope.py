@@ -9,7 +9,6 @@ inherited from :class:`~nope_pl.lit.base.PoseEstimatorModule`.
 from __future__ import annotations
 
 import inspect
-import math
 from dataclasses import asdict
 from typing import Literal
 
@@ -19,6 +18,7 @@ import torch.nn.functional as F
 from nope_pl.data.batch import PairBatch
 from nope_pl.geometry import camera_polar_deg
 from nope_pl.lit.base import PoseEstimatorModule, PosePrediction
+from nope_pl.lit.schedule import total_training_steps, warmup_cosine_scheduler
 from nope_pl.models.encoder import FrozenEncoder
 from nope_pl.models.unet import PoseConditionedUNet, UNetConfig
 from nope_pl.retrieval import (
@@ -152,19 +152,11 @@ class NopeModule(PoseEstimatorModule):
 
     def configure_optimizers(self):
         optimizer = torch.optim.AdamW(self.unet.parameters(), lr=self.lr, weight_decay=self.weight_decay)
-        total = max(1, int(self.trainer.estimated_stepping_batches)) if self._trainer else 1
-        warmup = max(0, self.warmup_steps)
-
-        def factor(step: int) -> float:
-            if step < warmup:
-                return (step + 1) / warmup
-            if not self.cosine:
-                return 1.0
-            progress = min(1.0, (step - warmup) / max(1, total - warmup))
-            return self.min_lr_ratio + (1 - self.min_lr_ratio) * 0.5 * (1 + math.cos(math.pi * progress))
-
-        scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, factor)
-        return {"optimizer": optimizer, "lr_scheduler": {"scheduler": scheduler, "interval": "step"}}
+        schedule = warmup_cosine_scheduler(
+            optimizer, max(0, self.warmup_steps), max(1, total_training_steps(self) or 1),
+            cosine=self.cosine, min_ratio=self.min_lr_ratio,
+        )
+        return {"optimizer": optimizer, "lr_scheduler": schedule}
 
     # ------------------------------------------------------------------ evaluation
     def eval_settings(self, stage: str) -> list[str]:

@@ -14,7 +14,6 @@ has one evaluation setting (the base's ``"default"``) and ignores the ``setting`
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from typing import Literal
 
@@ -22,28 +21,13 @@ import torch
 
 from nope_pl.data.batch import PairBatch
 from nope_pl.lit.base import PoseEstimatorModule, PosePrediction
+from nope_pl.lit.schedule import total_training_steps, warmup_cosine_scheduler
 from nope_pl.metrics.functional import geodesic_error_deg, geodesic_loss
 from nope_pl.models.pizza import PizzaNet, RotationHead
 
-__all__ = ["PizzaModule", "warmup_cosine_factor"]
+__all__ = ["PizzaModule"]
 
 LrSchedule = Literal["constant", "cosine"]
-
-
-def warmup_cosine_factor(
-    step: int, warmup_steps: int, total_steps: int | None, schedule: LrSchedule
-) -> float:
-    """Multiplier of the base learning rate at optimiser step ``step``.
-
-    Linear warm-up from ``1 / (warmup_steps + 1)`` to 1 over ``warmup_steps`` steps, then 1
-    (``"constant"``) or a cosine decay to 0 at ``total_steps`` (``"cosine"``).
-    """
-    if step < warmup_steps:
-        return (step + 1) / (warmup_steps + 1)
-    if schedule == "constant" or total_steps is None or total_steps <= warmup_steps:
-        return 1.0
-    progress = min(1.0, (step - warmup_steps) / (total_steps - warmup_steps))
-    return 0.5 * (1.0 + math.cos(math.pi * progress))
 
 
 class PizzaModule(PoseEstimatorModule):
@@ -139,15 +123,8 @@ class PizzaModule(PoseEstimatorModule):
             lr=hp.lr,
             betas=tuple(hp.betas),
         )
-        total_steps = None
-        if self._trainer is not None:
-            estimated = self.trainer.estimated_stepping_batches
-            total_steps = int(estimated) if math.isfinite(estimated) else None
-        scheduler = torch.optim.lr_scheduler.LambdaLR(
-            optimizer,
-            lambda step: warmup_cosine_factor(step, hp.warmup_steps, total_steps, hp.lr_schedule),
+        schedule = warmup_cosine_scheduler(
+            optimizer, hp.warmup_steps, total_training_steps(self),
+            cosine=hp.lr_schedule == "cosine", warmup_offset=1,  # ramp from 1 / (warmup + 1)
         )
-        return {
-            "optimizer": optimizer,
-            "lr_scheduler": {"scheduler": scheduler, "interval": "step", "frequency": 1},
-        }
+        return {"optimizer": optimizer, "lr_scheduler": schedule}

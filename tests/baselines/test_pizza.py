@@ -13,7 +13,8 @@ from nope_pl.data.batch import PairBatch, collate_pairs
 from nope_pl.data.datamodule import PairDataModule
 from nope_pl.geometry import is_rotation
 from nope_pl.lit.callbacks import ResultsWriter
-from nope_pl.lit.pizza import PizzaModule, warmup_cosine_factor
+from nope_pl.lit.pizza import PizzaModule
+from nope_pl.lit.schedule import warmup_cosine_factor
 from nope_pl.models.pizza import PizzaNet
 
 
@@ -71,12 +72,12 @@ def test_batch_without_images_gives_a_clear_error(pair_batch):
 
 
 def test_warmup_then_cosine_schedule():
-    assert warmup_cosine_factor(0, 4, 20, "cosine") == pytest.approx(0.2)
-    assert warmup_cosine_factor(3, 4, 20, "cosine") == pytest.approx(0.8)
-    assert warmup_cosine_factor(4, 4, 20, "cosine") == pytest.approx(1.0)
-    assert warmup_cosine_factor(12, 4, 20, "cosine") == pytest.approx(0.5)
-    assert warmup_cosine_factor(20, 4, 20, "cosine") == pytest.approx(0.0)
-    assert warmup_cosine_factor(12, 4, 20, "constant") == 1.0
+    assert warmup_cosine_factor(0, 4, 20, warmup_offset=1) == pytest.approx(0.2)
+    assert warmup_cosine_factor(3, 4, 20, warmup_offset=1) == pytest.approx(0.8)
+    assert warmup_cosine_factor(4, 4, 20, warmup_offset=1) == pytest.approx(1.0)
+    assert warmup_cosine_factor(12, 4, 20, warmup_offset=1) == pytest.approx(0.5)
+    assert warmup_cosine_factor(20, 4, 20, cosine=True, warmup_offset=1) == pytest.approx(0.0)
+    assert warmup_cosine_factor(12, 4, 20, cosine=False, warmup_offset=1) == 1.0
 
 
 class _FixedPairs(Dataset):
@@ -160,3 +161,20 @@ def test_fit_validate_test_on_the_datamodule_and_checkpoint_reload(fake_dataset,
         a = module.eval().predict_topk(batch, 1).R_topk
         b = reloaded.predict_topk(batch, 1).R_topk
     torch.testing.assert_close(a, b, rtol=0, atol=0)
+
+
+def test_one_schedule_for_every_module():
+    """NOPE and the autoencoder ramp from 1 / warmup and decay to min_lr_ratio (the same
+    function, other arguments); the schedule the optimiser sees is that function."""
+    from nope_pl.lit.schedule import warmup_cosine_scheduler
+
+    assert warmup_cosine_factor(0, 4, 20) == pytest.approx(0.25)
+    assert warmup_cosine_factor(20, 4, 20, min_ratio=0.1) == pytest.approx(0.1)
+    opt = torch.optim.SGD([torch.nn.Parameter(torch.zeros(1))], lr=1.0)
+    sched = warmup_cosine_scheduler(opt, 4, 20, min_ratio=0.1)["scheduler"]
+    lrs = []
+    for _ in range(20):
+        lrs.append(opt.param_groups[0]["lr"])
+        opt.step()
+        sched.step()
+    assert lrs == pytest.approx([warmup_cosine_factor(s, 4, 20, min_ratio=0.1) for s in range(20)])
