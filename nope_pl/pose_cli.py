@@ -29,6 +29,7 @@ from nope_pl.inference.images import (
     PreparedImage,
     load_image,
 )
+from nope_pl.retrieval import resolve_template_setting
 
 __all__ = ["build_parser", "main"]
 
@@ -466,26 +467,16 @@ class PoseRunner:
 
     def _reference_bank(self, ref: PreparedImage, pair: PairSpec, R_ref):
         """The template bank of a reference, predicted once per distinct reference."""
-        setting = self.args.templates
         polar = None if pair.ref_elevation_deg is None else 90.0 - pair.ref_elevation_deg
-        if setting == "auto":
-            if R_ref is not None:
-                setting = "benchmark"
-            else:
-                setting = "reference_frame" if polar is None else "reference_frame_hint"
-        if setting == "benchmark" and R_ref is None:
-            raise InputError(
-                f"{pair.where}--templates benchmark needs the reference pose "
-                "(--ref-pose or a --record view)"
-            )
+        try:
+            setting = resolve_template_setting(self.args.templates, R_ref is not None, polar is not None)
+        except ValueError as e:  # the library names parameters; say which flags give them
+            flags = str(e).replace("(R_ref)", "(--ref-pose or a --record view)").replace(
+                "(polar_deg)", "(--ref-elevation-deg)")
+            raise InputError(f"{pair.where}--templates {self.args.templates}: {flags}") from e
         if setting == "reference_frame":
             polar = None
         if setting == "reference_frame_hint" and polar is None:
-            if R_ref is None:
-                raise InputError(
-                    f"{pair.where}--templates reference_frame_hint needs "
-                    "--ref-elevation-deg (or a known reference pose)"
-                )
             from nope_pl.geometry import camera_polar_deg
 
             polar = float(camera_polar_deg(R_ref))

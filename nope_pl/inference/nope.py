@@ -29,10 +29,10 @@ from nope_pl.inference.images import DEFAULT_MARGIN, BBox, InputError, PreparedI
 from nope_pl.inference.result import PoseResult, RefPoseSource
 from nope_pl.retrieval import (
     TemplateBank,
-    benchmark_templates,
     build_template_bank,
     match,
-    reference_frame_templates,
+    resolve_template_setting,
+    templates_for,
 )
 
 __all__ = ["NopePoseEstimator", "ReferenceBank"]
@@ -149,13 +149,12 @@ class NopePoseEstimator:
             ref_polar_deg: the reference camera's polar angle (90 - elevation, degrees) when
                 only that is known; ignored when ``R_ref`` is given.
         """
+        setting = resolve_template_setting("auto", R_ref is not None, ref_polar_deg is not None)
         if R_ref is not None:
             R_ref = R_ref.float()
-            templates = benchmark_templates(R_ref, self.level)
-            setting, source = "benchmark", "known"
+            templates, source = templates_for(setting, self.level, R_ref=R_ref), "known"
         else:
-            templates = reference_frame_templates(self.level, ref_polar_deg)
-            setting = "reference_frame" if ref_polar_deg is None else "reference_frame_hint"
+            templates = templates_for(setting, self.level, polar_deg=ref_polar_deg)
             R_ref = assumed_reference_rotation(90.0 if ref_polar_deg is None else ref_polar_deg)
             source = "assumed"
         ref_latent = self.encode(reference.image)

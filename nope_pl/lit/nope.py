@@ -16,21 +16,15 @@ import torch
 import torch.nn.functional as F
 
 from nope_pl.data.batch import PairBatch
-from nope_pl.geometry import camera_polar_deg
 from nope_pl.lit.base import PoseEstimatorModule, PosePrediction
 from nope_pl.lit.schedule import total_training_steps, warmup_cosine_scheduler
 from nope_pl.models.encoder import FrozenEncoder
 from nope_pl.models.unet import PoseConditionedUNet, UNetConfig
-from nope_pl.retrieval import (
-    TemplateSet,
-    benchmark_templates,
-    reference_frame_templates,
-)
+from nope_pl.retrieval import TEMPLATE_SETTINGS, TemplateSet, TemplateSetting, templates_for
 from nope_pl.retrieval.estimate import ReferenceBanks, build_reference_banks, match_pairs
 
 __all__ = ["NopeModule", "TemplateSetting"]
 
-TemplateSetting = Literal["benchmark", "reference_frame", "reference_frame_hint"]
 _DTYPES = {"float32": None, "float16": torch.float16, "bfloat16": torch.bfloat16}
 
 
@@ -91,7 +85,7 @@ class NopeModule(PoseEstimatorModule):
             unet = UNetConfig(**unet)
         if loss not in ("l2", "l1"):
             raise ValueError(f"loss must be 'l2' or 'l1', got {loss!r}")
-        unknown = set(test_settings) - {"benchmark", "reference_frame", "reference_frame_hint"}
+        unknown = set(test_settings) - set(TEMPLATE_SETTINGS)
         if unknown or not test_settings:
             raise ValueError(f"test_settings: unknown or empty {sorted(unknown) or test_settings}")
         # plain types only (LightningCLI re-reads them with weights_only=True), and the class
@@ -168,20 +162,9 @@ class NopeModule(PoseEstimatorModule):
         return self.val_template_level if coarse else self.test_template_level
 
     def templates(self, batch: PairBatch, setting: str, level: int) -> TemplateSet:
-        """Candidate ``R_query_ref`` (B, N, 3, 3) for every pair under a template ``setting``."""
-        B = len(batch)
-        if setting == "benchmark":
-            t = benchmark_templates(batch.R_ref, level)
-            return TemplateSet(t.R_templates, t.directions)
-        if setting == "reference_frame":
-            t = reference_frame_templates(level, None, dtype=batch.R_ref.dtype)
-            return TemplateSet(t.R_templates.to(batch.R_ref.device).expand(B, -1, -1, -1), t.directions)
-        if setting == "reference_frame_hint":
-            polar = camera_polar_deg(batch.R_ref).tolist()
-            per_hint = {p: reference_frame_templates(level, p, dtype=batch.R_ref.dtype) for p in set(polar)}
-            R = torch.stack([per_hint[p].R_templates for p in polar]).to(batch.R_ref.device)
-            return TemplateSet(R, per_hint[polar[0]].directions)
-        raise ValueError(f"unknown template setting {setting!r}")
+        """Candidate ``R_query_ref`` (B, N, 3, 3) for every pair under a template ``setting``
+        (``reference_frame_hint`` takes each reference's true elevation as the hint)."""
+        return templates_for(setting, level, R_ref=batch.R_ref)
 
     def reference_banks(self, batch: PairBatch, ref_latent: torch.Tensor, setting: str) -> ReferenceBanks:
         """Template banks of the batch's distinct references, memoised for the last batch.

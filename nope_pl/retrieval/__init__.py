@@ -10,13 +10,17 @@ from nope_pl.retrieval.ambiguity import (
 )
 from nope_pl.retrieval.bank import (
     DEFAULT_CHUNK_SIZE,
+    TEMPLATE_SETTINGS,
     TemplateBank,
     TemplateSet,
+    TemplateSetting,
     UNetCallable,
     benchmark_templates,
     build_template_bank,
     directions_from_rotations,
     reference_frame_templates,
+    resolve_template_setting,
+    templates_for,
 )
 from nope_pl.retrieval.matching import (
     AUTO_TEMPERATURE_FRACTION,
@@ -33,6 +37,8 @@ __all__ = [
     "AmbiguitySummary",
     "DEFAULT_CHUNK_SIZE",
     "MatchResult",
+    "TEMPLATE_SETTINGS",
+    "TemplateSetting",
     "TemplateBank",
     "TemplateSet",
     "UNetCallable",
@@ -44,8 +50,10 @@ __all__ = [
     "log_probabilities",
     "match",
     "reference_frame_templates",
+    "resolve_template_setting",
     "resolve_temperature",
     "squared_l2_distances",
     "summarize_ambiguity",
+    "templates_for",
     "viewpoint_graph",
 ]

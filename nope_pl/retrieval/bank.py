@@ -25,13 +25,15 @@ from __future__ import annotations
 
 import contextlib
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Literal
 
 import torch
 from torch import Tensor
 
+from nope_pl.geometry.conventions import camera_polar_deg
 from nope_pl.geometry.viewpoints import (
     benchmark_template_rotations,
     reference_frame_template_rotations,
@@ -40,6 +42,8 @@ from nope_pl.geometry.viewpoints import (
 
 __all__ = [
     "DEFAULT_CHUNK_SIZE",
+    "TEMPLATE_SETTINGS",
+    "TemplateSetting",
     "TemplateBank",
     "TemplateSet",
     "UNetCallable",
@@ -47,6 +51,8 @@ __all__ = [
     "build_template_bank",
     "directions_from_rotations",
     "reference_frame_templates",
+    "resolve_template_setting",
+    "templates_for",
 ]
 
 #: ``unet(ref_latent (M, c, h, w), R_query_ref (M, 3, 3)) -> (M, c, h, w)`` predicted latent.
@@ -115,6 +121,91 @@ def reference_frame_templates(
     R_templates = reference_frame_template_rotations(level, ref_polar_deg, dtype=dtype)
     hemisphere = "full" if ref_polar_deg is None else "upper"
     return TemplateSet(R_templates, viewpoint_directions(level, hemisphere, dtype=dtype))
+
+
+#: the template settings, by what is known of the reference camera (docs/conventions.md)
+TEMPLATE_SETTINGS = ("benchmark", "reference_frame", "reference_frame_hint")
+TemplateSetting = Literal["benchmark", "reference_frame", "reference_frame_hint"]
+
+
+def resolve_template_setting(
+    setting: str, R_ref_known: bool, polar_known: bool
+) -> TemplateSetting:
+    """The setting to use: ``auto`` picks the most informed one that the inputs allow.
+
+    ``auto``: ``benchmark`` when the reference pose is known, else ``reference_frame_hint``
+    when its polar angle (elevation) is known, else ``reference_frame``. An explicit setting
+    is checked against what it needs; errors name the parameters (``R_ref``, ``polar_deg``).
+    """
+    if setting == "auto":
+        if R_ref_known:
+            return "benchmark"
+        return "reference_frame_hint" if polar_known else "reference_frame"
+    if setting not in TEMPLATE_SETTINGS:
+        raise ValueError(f"template setting {setting!r}: one of auto, {', '.join(TEMPLATE_SETTINGS)}")
+    if setting == "benchmark" and not R_ref_known:
+        raise ValueError("template setting 'benchmark' needs the reference pose (R_ref)")
+    if setting == "reference_frame_hint" and not (polar_known or R_ref_known):
+        raise ValueError("template setting 'reference_frame_hint' needs the reference's polar "
+                         "angle (polar_deg) or its pose (R_ref)")
+    return setting  # type: ignore[return-value]
+
+
+def templates_for(
+    setting: str,
+    level: int,
+    R_ref: Tensor | None = None,
+    polar_deg: float | Sequence[float] | Tensor | None = None,
+    batch_size: int | None = None,
+    dtype: torch.dtype = torch.float32,
+) -> TemplateSet:
+    """The candidate rotations of a template setting: the one place that dispatches on it.
+
+    Args:
+        setting: ``benchmark`` | ``reference_frame`` | ``reference_frame_hint`` (see
+            :func:`resolve_template_setting` for ``auto``).
+        level: icosphere level (2: 337 upper-hemisphere / 642 full-sphere templates).
+        R_ref: (3, 3) or (B, 3, 3) object -> reference camera, when known. ``benchmark`` needs
+            it; ``reference_frame_hint`` reads the polar angle from it when ``polar_deg`` is
+            None; it also sets the batch size and device.
+        polar_deg: the reference camera's polar angle (90 - elevation), a float or one per
+            pair (B,) for ``reference_frame_hint``.
+        batch_size: B for ``reference_frame`` / ``reference_frame_hint`` without ``R_ref``.
+
+    Returns:
+        :class:`TemplateSet` with ``R_templates`` (N, 3, 3), or (B, N, 3, 3) when batched.
+    """
+    batched = (R_ref is not None and R_ref.dim() == 3) or batch_size is not None or (
+        polar_deg is not None and not isinstance(polar_deg, (int, float)))
+    if R_ref is not None:
+        dtype = R_ref.dtype
+    device = R_ref.device if R_ref is not None else torch.device("cpu")
+    if setting == "benchmark":
+        if R_ref is None:
+            raise ValueError("template setting 'benchmark' needs the reference pose (R_ref)")
+        return benchmark_templates(R_ref, level)
+    if setting == "reference_frame":
+        t = reference_frame_templates(level, None, dtype=dtype)
+        if not batched:
+            return TemplateSet(t.R_templates.to(device), t.directions.to(device))
+        B = batch_size if batch_size is not None else (len(R_ref) if R_ref is not None else len(polar_deg))
+        return TemplateSet(t.R_templates.to(device).expand(B, -1, -1, -1), t.directions.to(device))
+    if setting == "reference_frame_hint":
+        if polar_deg is None:
+            if R_ref is None:
+                raise ValueError("template setting 'reference_frame_hint' needs polar_deg or R_ref")
+            polar_deg = camera_polar_deg(R_ref)
+        if isinstance(polar_deg, Tensor):
+            polar_deg = polar_deg.tolist()
+        if isinstance(polar_deg, (int, float)):
+            t = reference_frame_templates(level, float(polar_deg), dtype=dtype)
+            if not batched:
+                return TemplateSet(t.R_templates.to(device), t.directions.to(device))
+            polar_deg = [float(polar_deg)] * (batch_size or len(R_ref))
+        per_hint = {p: reference_frame_templates(level, p, dtype=dtype) for p in set(polar_deg)}
+        R = torch.stack([per_hint[p].R_templates for p in polar_deg]).to(device)
+        return TemplateSet(R, per_hint[polar_deg[0]].directions.to(device))
+    raise ValueError(f"template setting {setting!r}: one of {', '.join(TEMPLATE_SETTINGS)}")
 
 
 @dataclass

@@ -4,24 +4,7 @@ from __future__ import annotations
 
 import pytest
 import torch
-
-#: The CAD tests' object: a procedural car (not rotationally symmetric, textured).
-CAD_OBJECT = ("car", 3)
-#: Source render size of the benchmark views: larger than the model input, so `pose` crops and
-#: resizes as it would for a photo.
-VIEW_SIZE = 128
-
-
-def cad_encoder_name() -> str:
-    """The shipped encoder when its asset is installed, else downsampled pixels.
-
-    Pixels are enough for these tests: templates and queries are renders of the same mesh, so
-    the nearest template in pixel space is the right one up to the grid spacing. The shipped
-    encoder is what a user would run; prefer it whenever it is there.
-    """
-    from nope_pl.models.encoder import embedded_encoder_dir
-
-    return "embedded" if (embedded_encoder_dir() / "config.json").is_file() else "pixels"
+from cad_fixtures import CAD_OBJECT, VIEW_SIZE, cad_encoder_name  # noqa: E402,F401
 
 
 @pytest.fixture(scope="session")

@@ -13,7 +13,7 @@ import json
 import numpy as np
 import pytest
 import torch
-from conftest import CAD_OBJECT, VIEW_SIZE, cad_encoder_name
+from cad_fixtures import CAD_OBJECT, VIEW_SIZE, cad_encoder_name
 
 from nope_pl.geometry import nearest_neighbour_spacing_deg, relative_rotation, viewpoint_directions
 from nope_pl.inference import CadPoseEstimator, PixelEncoder, load_image, load_mesh

@@ -13,7 +13,7 @@ import math
 import pytest
 import torch
 import trimesh
-from conftest import LATENT_SHAPE  # tests/retrieval/conftest.py
+from retrieval_fakes import LATENT_SHAPE
 
 from nope_pl.geometry import (
     rotation_about_axis,

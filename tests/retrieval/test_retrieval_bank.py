@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import pytest
 import torch
-from conftest import LATENT_SHAPE  # tests/retrieval/conftest.py
+from retrieval_fakes import LATENT_SHAPE
 
 from nope_pl.geometry import (
     assumed_reference_rotation,
@@ -179,3 +179,35 @@ def test_bad_inputs_raise(fake_unet, ref_latents):
 def test_training_mode_unet_warns(fake_unet, ref_latents):
     with pytest.warns(UserWarning, match="training mode"):
         build_template_bank(fake_unet().train(), ref_latents(1), template_rotations(0))
+
+
+def test_templates_for_is_the_one_dispatch_on_the_setting():
+    """The three settings from what is known of the reference; `auto` picks the most informed."""
+    from nope_pl.geometry import camera_polar_deg, sample_upper_hemisphere_poses
+    from nope_pl.retrieval import (
+        benchmark_templates,
+        reference_frame_templates,
+        resolve_template_setting,
+        templates_for,
+    )
+
+    R_ref = sample_upper_hemisphere_poses(3, generator=torch.Generator().manual_seed(0))[:, :3, :3]
+    bench = templates_for("benchmark", 0, R_ref=R_ref)
+    torch.testing.assert_close(bench.R_templates, benchmark_templates(R_ref, 0).R_templates)
+    free = templates_for("reference_frame", 0, R_ref=R_ref)
+    assert free.R_templates.shape == (3, 42, 3, 3)
+    torch.testing.assert_close(free.R_templates[1], reference_frame_templates(0).R_templates)
+    hint = templates_for("reference_frame_hint", 0, R_ref=R_ref)  # elevation read from R_ref
+    polar = camera_polar_deg(R_ref).tolist()
+    for b in range(3):
+        torch.testing.assert_close(hint.R_templates[b],
+                                   reference_frame_templates(0, polar[b]).R_templates)
+    single = templates_for("reference_frame_hint", 0, polar_deg=60.0)
+    assert single.R_templates.shape == (25, 3, 3)
+    assert resolve_template_setting("auto", True, False) == "benchmark"
+    assert resolve_template_setting("auto", False, True) == "reference_frame_hint"
+    assert resolve_template_setting("auto", False, False) == "reference_frame"
+    with pytest.raises(ValueError, match="needs the reference pose"):
+        resolve_template_setting("benchmark", False, True)
+    with pytest.raises(ValueError, match="polar_deg"):
+        resolve_template_setting("reference_frame_hint", False, False)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from conftest import LATENT_SHAPE  # tests/retrieval/conftest.py
+from retrieval_fakes import LATENT_SHAPE
 
 from nope_pl.retrieval.benchmark import benchmark_retrieval
 

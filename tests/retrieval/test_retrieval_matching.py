@@ -10,7 +10,7 @@ import math
 
 import pytest
 import torch
-from conftest import LATENT_SHAPE  # tests/retrieval/conftest.py
+from retrieval_fakes import LATENT_SHAPE
 
 from nope_pl.geometry import template_rotations
 from nope_pl.retrieval import (

@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# One row of the scaling study (docs/results.md, "Scaling study"): train the quickstart recipe
+# with one overlay, then Table 1 of its LAST checkpoint (no checkpoint selection: the monitored
+# best.ckpt is chosen on the unseen categories, which must stay untouched by any choice).
+#   bash scripts/scaling/run_row.sh objects150            # configs/scaling/objects150.yaml
+#   bash scripts/scaling/run_row.sh quickstart            # the baseline row (no overlay)
+# Resumable: re-running the same command continues an interrupted fit (--ckpt_path last) and
+# skips a finished one. Figures land in docs/results/scaling/<name>_table1.{md,json}.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+NAME="$1"; shift || true
+PY="${PY:-.venv/bin/python}"
+CONFIGS=(--config configs/quickstart.yaml)
+RUN_DIR=runs/quickstart/nope
+if [ "$NAME" != "quickstart" ]; then
+  CONFIGS+=(--config "configs/scaling/$NAME.yaml")
+  RUN_DIR="runs/scaling/$NAME/nope"
+fi
+OUT=docs/results/scaling
+mkdir -p "$OUT"
+latest() { ls -td "$1"/version_* 2>/dev/null | head -1; }
+RUN=$(latest "$RUN_DIR" || true)
+if [ -z "$RUN" ] || [ ! -f "$RUN/val_summary.md" ]; then
+  "$PY" -m nope_pl fit "${CONFIGS[@]}" --ckpt_path last "$@"
+  RUN=$(latest "$RUN_DIR")
+fi
+"$PY" -m nope_pl test "${CONFIGS[@]}" --ckpt_path "$RUN/checkpoints/last.ckpt" \
+  --model.init_args.test_settings '[benchmark]' \
+  --trainer.logger '[{class_path: lightning.pytorch.loggers.CSVLogger, init_args: {save_dir: '"$(dirname "$RUN_DIR")"', name: nope_test}}]'
+TEST_RUN=$(latest "$(dirname "$RUN_DIR")/nope_test")
+cp "$TEST_RUN/results.md" "$OUT/${NAME}_table1.md"
+cp "$TEST_RUN/results.json" "$OUT/${NAME}_table1.json"
+cp "$RUN/metrics.csv" "$OUT/${NAME}_metrics.csv"
+echo "row $NAME: $OUT/${NAME}_table1.md (checkpoint $RUN/checkpoints/last.ckpt)"
