@@ -191,7 +191,7 @@ def test_templates_for_is_the_one_dispatch_on_the_setting():
         templates_for,
     )
 
-    R_ref = sample_upper_hemisphere_poses(3, generator=torch.Generator().manual_seed(0))[:, :3, :3]
+    R_ref = sample_upper_hemisphere_poses(3, 2.0, generator=torch.Generator().manual_seed(0))[:, :3, :3].float()
     bench = templates_for("benchmark", 0, R_ref=R_ref)
     torch.testing.assert_close(bench.R_templates, benchmark_templates(R_ref, 0).R_templates)
     free = templates_for("reference_frame", 0, R_ref=R_ref)
