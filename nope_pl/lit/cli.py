@@ -98,7 +98,8 @@ class NopeLightningCLI(LightningCLI):
             path, version = found
             print(f"--ckpt_path last: resuming {path}")
             config["ckpt_path"] = str(path)
-            _set_first_logger_version(config.get("trainer"), version)
+            if version is not None:
+                _set_first_logger_version(config.get("trainer"), version)
             ckpt_path = str(path)
         if ckpt_path in ("best", "hpc", "registry"):
             return  # Lightning's own keywords
@@ -150,26 +151,37 @@ def _run_dir(trainer_config) -> Path | None:
     return Path(save_dir) / name if name else Path(save_dir)
 
 
-def resolve_last_checkpoint(trainer_config) -> tuple[Path, int | str] | None:
+def resolve_last_checkpoint(trainer_config) -> tuple[Path, int | str | None] | None:
     """The newest ``version_*/checkpoints/last.ckpt`` of the run a trainer config logs to.
 
-    Returns ``(path, version)`` (an int for ``version_N`` folders), or None when there is none:
-    the first attempt of a job. A fixed ``ModelCheckpoint(dirpath=...)`` is Lightning's own
+    Returns ``(path, version)`` (an int for ``version_N`` folders, None when only a SLURM
+    ``hpc_ckpt_*.ckpt`` exists), or None when there is no checkpoint: the first attempt of a
+    job. A pre-emption checkpoint (``hpc_ckpt_*.ckpt`` in ``default_root_dir``) newer than every
+    ``last.ckpt`` is returned instead, with the version of the newest ``last.ckpt``. A fixed ``ModelCheckpoint(dirpath=...)`` is Lightning's own
     business (its ``last`` already works there).
     """
     run_dir = _run_dir(trainer_config)
-    if run_dir is None or not run_dir.is_dir():
-        return None
     found = []
-    for version_dir in run_dir.iterdir():
-        last = version_dir / "checkpoints" / "last.ckpt"
-        if version_dir.is_dir() and last.is_file():
-            found.append((last.stat().st_mtime, version_dir.name, last))
-    if not found:
+    if run_dir is not None and run_dir.is_dir():
+        for version_dir in run_dir.iterdir():
+            last = version_dir / "checkpoints" / "last.ckpt"
+            if version_dir.is_dir() and last.is_file():
+                found.append((last.stat().st_mtime, version_dir.name, last))
+    # SLURM: Lightning saves hpc_ckpt_<n>.ckpt in default_root_dir when the job is pre-empted
+    # (SIGUSR1); when it is newer than every last.ckpt it is the state to continue from
+    root = Path(trainer_config.get("default_root_dir") or ".") if trainer_config is not None else Path(".")
+    hpc = [(p.stat().st_mtime, p) for p in root.glob("hpc_ckpt_*.ckpt") if p.is_file()]
+    if not found and not hpc:
         return None
-    _, name, path = max(found)
-    match = re.fullmatch(r"version_(\d+)", name)
-    return path, (int(match.group(1)) if match else name)
+    version: int | str | None = None
+    path = None
+    if found:
+        _, name, path = max(found)
+        match = re.fullmatch(r"version_(\d+)", name)
+        version = int(match.group(1)) if match else name
+    if hpc and (path is None or max(hpc)[0] > path.stat().st_mtime):
+        path = max(hpc)[1]
+    return path, version
 
 
 def _set_first_logger_version(trainer_config, version: int | str) -> None:

@@ -94,8 +94,25 @@ def build_render_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--overwrite", action="store_true", help="replace a dataset rendered with other settings"
     )
+    p.add_argument(
+        "--shard",
+        type=_shard,
+        metavar="I/N",
+        help="render only shard I of N (0 <= I < N): N jobs on one output folder make one "
+        "dataset without overlap; re-run without --shard once all are done to index it",
+    )
     p.add_argument("--no-progress", action="store_false", dest="progress", help="no progress bar")
     return p
+
+
+def _shard(text: str) -> tuple[int, int]:
+    try:
+        index, count = (int(t) for t in text.split("/"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected I/N, e.g. 0/4") from None
+    if count < 1 or not 0 <= index < count:
+        raise argparse.ArgumentTypeError(f"{text!r}: need N >= 1 and 0 <= I < N")
+    return index, count
 
 
 def _load_config(path: Path | None) -> dict:
@@ -147,6 +164,11 @@ def main(argv: list[str]) -> int:
     except DatasetRenderError as e:
         print(f"error: {e}", file=sys.stderr)
         return 1
+    if opts.get("shard") is not None:
+        i, n = opts["shard"]
+        print(f"shard {i}/{n} done ({time.perf_counter() - t0:.1f} s); once every shard is done, "
+              "the same command without --shard indexes the dataset (a no-op if complete)")
+        return 0
     print(describe(out))
     print(f"dataset at {out} ({time.perf_counter() - t0:.1f} s)")
     return 0

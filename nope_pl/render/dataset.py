@@ -405,6 +405,7 @@ def render_dataset(
     overwrite: bool = False,
     progress: bool = True,
     max_objects: int | None = None,
+    shard: tuple[int, int] | None = None,
 ) -> Path:
     """Render (or complete) the benchmark dataset under ``out_dir``; returns ``out_dir``.
 
@@ -423,11 +424,22 @@ def render_dataset(
         overwrite: replace a dataset rendered with different settings.
         progress: show a progress bar.
         max_objects: stop after rendering this many new objects (for tests of resumption).
+        shard: ``(i, n)``: render only the objects whose position in the plan (all splits, in
+            order) is ``i`` modulo ``n``, so ``n`` jobs writing into the same ``out_dir`` make
+            one dataset together without overlap. Each split's metadata is written by whichever
+            job completes it; running once more without ``shard`` (a no-op when complete)
+            indexes it too. The result is byte-identical to an unsharded render.
 
     Calling it again on a complete dataset is a fast no-op; on an interrupted one it renders
     only the missing objects. Raises :class:`DatasetRenderError` if some objects failed.
     """
     out_dir = Path(out_dir)
+    if shard is not None:
+        index, count = shard
+        if not 0 <= index < count:
+            raise ValueError(f"shard {index}/{count}: need 0 <= index < count")
+        if overwrite:
+            raise ValueError("overwrite with a shard would delete the other shards' objects")
     if splits is None:
         splits = SPLITS if isinstance(objects_per_category, int) else list(objects_per_category)
     splits = [s for s in SPLITS if s in set(splits)]
@@ -447,12 +459,21 @@ def render_dataset(
     _check_manifest(out_dir, manifest, overwrite)
 
     todo: list[tuple[str, ObjectSpec]] = []
+    position = 0  # of the object in the whole plan: what a shard is chosen by
     for s in splits:
         images = out_dir / s / "images"
         images.mkdir(parents=True, exist_ok=True)
-        for stale in images.glob(".tmp-*"):  # left by an interrupted run
-            shutil.rmtree(stale, ignore_errors=True)
+        mine = set()
         for spec in plans[s]:
+            if shard is None or position % shard[1] == shard[0]:
+                mine.add(spec.idx)
+            position += 1
+        for stale in images.glob(".tmp-*"):  # left by an interrupted run of this shard
+            if _tmp_object_idx(stale) in mine:
+                shutil.rmtree(stale, ignore_errors=True)
+        for spec in plans[s]:
+            if spec.idx not in mine:
+                continue
             folder = images / f"{spec.idx:06d}"
             if not folder.is_dir():
                 todo.append((str(out_dir / s), spec))
@@ -475,6 +496,12 @@ def render_dataset(
     for s in splits:
         _write_metadata(out_dir / s, plans[s])
     return out_dir
+
+
+def _tmp_object_idx(path: Path) -> int | None:
+    """The object index of a temporary folder ``.tmp-{idx:06d}-{pid}`` (None if not one)."""
+    parts = path.name.split("-")
+    return int(parts[1]) if len(parts) == 3 and parts[1].isdigit() else None
 
 
 def _run(todo, image_size: int, supersample: int, workers: int, progress: bool) -> list[str]:

@@ -180,3 +180,35 @@ def test_plans_are_deterministic_and_larger_counts_only_append():
     assert {s.category_name for s in plan_split("unseen", 1)} == set(
         name for name, c in CATEGORIES.items() if c.split == "unseen"
     )
+
+
+@needs_gl
+def test_two_shards_and_an_index_run_equal_one_render(dataset, tmp_path):
+    """`render --shard 0/2` and `--shard 1/2` into one folder, then the unsharded command:
+    byte for byte the dataset of a single unsharded render."""
+    from nope_pl.render.cli import main as render_main
+
+    out = tmp_path / "sharded"
+    common = ["--out", str(out), "--train", "2", "--novel-instances", "1", "--unseen", "2",
+              "--image-size", str(SIZE), "--seed", "3", "--workers", "0", "--categories",
+              ",".join(CATS), "--no-progress"]
+    assert render_main([*common, "--shard", "1/2"]) == 0
+    first = {p.name for p in (out / "train" / "images").iterdir()}
+    assert first and not (out / "train" / METADATA_NAME).exists()  # half a split: not indexed
+    # a stale temporary of the OTHER shard is left alone by this one
+    other = out / "train" / "images" / ".tmp-000000-999999"
+    other.mkdir()
+    assert render_main([*common, "--shard", "1/2"]) == 0 and other.exists()
+    other.rmdir()
+    assert render_main([*common, "--shard", "0/2"]) == 0
+    assert not first & {p.name for p in (out / "train" / "images").iterdir()} - first  # no overlap
+    assert render_main(common) == 0  # the index step: nothing left to render
+    assert _files(out) == _files(dataset)
+
+
+def test_bad_shards_are_refused():
+    from nope_pl.render.cli import build_render_parser
+
+    for bad in ("2/2", "1", "a/b", "0/0"):
+        with pytest.raises(SystemExit):
+            build_render_parser().parse_args(["--shard", bad])
