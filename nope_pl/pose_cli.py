@@ -132,8 +132,17 @@ def build_parser() -> argparse.ArgumentParser:
         "--templates",
         default="auto",
         choices=("auto", "benchmark", "reference_frame", "reference_frame_hint"),
-        help="NOPE template placement (auto: benchmark when the reference pose is "
-        "known, else reference_frame[_hint])",
+        help="NOPE template placement (auto: benchmark when the reference pose is known, "
+        "reference_frame_hint when --ref-elevation-deg is given, else the hint templates at the "
+        "elevation estimated from the reference image (reference_frame_estimated; pose.json "
+        "gives the estimate and its uncertainty), or reference_frame without an elevation head)",
+    )
+    g.add_argument(
+        "--elevation-head",
+        default="auto",
+        metavar="NAME|FILE|none",
+        help="reference-elevation estimator (default auto: the shipped head made for the "
+        "model's encoder; none: full-sphere templates when nothing is known)",
     )
     g.add_argument("--level", type=int, default=2, help="icosphere level of the templates")
     g.add_argument("--topk", type=int, default=5, help="candidates reported")
@@ -357,6 +366,7 @@ class PoseRunner:
                 args.image_size,
                 device=args.device,
                 encoder=args.encoder,
+                elevation_head=args.elevation_head,
                 level=args.level,
                 k=args.topk,
                 temperature=temperature,
@@ -474,6 +484,7 @@ class PoseRunner:
             flags = str(e).replace("(R_ref)", "(--ref-pose or a --record view)").replace(
                 "(polar_deg)", "(--ref-elevation-deg)")
             raise InputError(f"{pair.where}--templates {self.args.templates}: {flags}") from e
+        estimate = self.args.templates == "auto"  # nothing known: estimate the elevation
         if setting == "reference_frame":
             polar = None
         if setting == "reference_frame_hint" and polar is None:
@@ -490,7 +501,7 @@ class PoseRunner:
             None if R_bank is None else tuple(R_bank.flatten().tolist()),
         )
         if key not in self._banks:
-            self._banks[key] = self.estimator.reference_bank(ref, R_bank, polar)
+            self._banks[key] = self.estimator.reference_bank(ref, R_bank, polar, estimate)
         return self._banks[key]
 
     def _figures(self, result, ref, query, R_ref, R_query_true, out_dir: Path, pair) -> None:

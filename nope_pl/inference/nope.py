@@ -48,6 +48,9 @@ class ReferenceBank:
     R_ref: Tensor  # (3, 3) known or assumed object -> reference camera
     ref_pose_source: RefPoseSource  # "known" or "assumed"
     reference: PreparedImage | None = None
+    #: how the reference elevation was obtained: {"source": known | given | estimated | none,
+    #: "elevation_deg", "std_deg" (estimated only), "head" (estimated only)}
+    ref_elevation: dict | None = None
 
 
 class NopePoseEstimator:
@@ -61,6 +64,9 @@ class NopePoseEstimator:
         temperature: softmax temperature; None uses the model's (``"auto"`` if it has none).
         margin: crop margin (:func:`nope_pl.inference.images.square_crop_box`).
         device: where the model runs.
+        elevation_head: estimates the reference elevation when nothing is known of it
+            (:mod:`nope_pl.models.elevation`): ``"auto"`` (the shipped head made for the
+            model's encoder, if there is one), a shipped head's name, a file, or None.
     """
 
     def __init__(
@@ -72,9 +78,14 @@ class NopePoseEstimator:
         temperature: float | str | None = None,
         margin: float | None = DEFAULT_MARGIN,
         device: str | torch.device = "cpu",
+        elevation_head: str | None = "auto",
     ) -> None:
         self.device = torch.device(device)
         self.model = model.to(self.device).eval()
+        self.elevation_head, self.elevation_head_name = _load_elevation_head(
+            elevation_head, model.encoder.fingerprint)
+        if self.elevation_head is not None:
+            self.elevation_head.to(self.device)
         self.image_size = int(image_size)
         self.level, self.k, self.margin = level, k, margin
         if temperature is None:
@@ -140,6 +151,7 @@ class NopePoseEstimator:
         reference: PreparedImage,
         R_ref: Tensor | None = None,
         ref_polar_deg: float | None = None,
+        estimate_elevation: bool = True,
     ) -> ReferenceBank:
         """Predict the template latents of one reference (the expensive step: once per reference).
 
@@ -148,7 +160,25 @@ class NopePoseEstimator:
             R_ref: (3, 3) object -> reference camera when KNOWN (benchmark templates).
             ref_polar_deg: the reference camera's polar angle (90 - elevation, degrees) when
                 only that is known; ignored when ``R_ref`` is given.
+            estimate_elevation: with neither given, estimate the elevation from the reference
+                image (``reference_frame_estimated``: the hint templates at the estimate) when
+                the estimator has an elevation head; False keeps the full-sphere
+                ``reference_frame`` templates.
         """
+        ref_latent = self.encode(reference.image)
+        if R_ref is not None:
+            from nope_pl.geometry import camera_polar_deg
+
+            elevation = {"source": "known", "elevation_deg": 90.0 - float(camera_polar_deg(R_ref))}
+        elif ref_polar_deg is not None:
+            elevation = {"source": "given", "elevation_deg": 90.0 - float(ref_polar_deg)}
+        elif estimate_elevation and self.elevation_head is not None:
+            est = self.elevation_head.estimate(ref_latent.float())
+            ref_polar_deg = round(float(est.polar_deg[0]), 1)
+            elevation = {"source": "estimated", "elevation_deg": round(float(est.elevation_deg[0]), 2),
+                         "std_deg": round(float(est.std_deg[0]), 2), "head": self.elevation_head_name}
+        else:
+            elevation = {"source": "none"}
         setting = resolve_template_setting("auto", R_ref is not None, ref_polar_deg is not None)
         if R_ref is not None:
             R_ref = R_ref.float()
@@ -157,7 +187,8 @@ class NopePoseEstimator:
             templates = templates_for(setting, self.level, polar_deg=ref_polar_deg)
             R_ref = assumed_reference_rotation(90.0 if ref_polar_deg is None else ref_polar_deg)
             source = "assumed"
-        ref_latent = self.encode(reference.image)
+        if elevation["source"] == "estimated":
+            setting = "reference_frame_estimated"
         bank = build_template_bank(
             self.model.unet,
             ref_latent,
@@ -166,13 +197,13 @@ class NopePoseEstimator:
             chunk_size=getattr(self.model, "chunk_size", 1024),
             dtype=getattr(self.model, "bank_dtype", None),
         )
-        return ReferenceBank(bank, templates.directions, setting, R_ref, source, reference)
+        return ReferenceBank(bank, templates.directions, setting, R_ref, source, reference, elevation)
 
     def match(self, ref_bank: ReferenceBank, query: PreparedImage | Tensor) -> PoseResult:
         """Match one query (prepared image, or (3, S, S) tensor) against a reference's bank."""
         image = query.image if isinstance(query, PreparedImage) else query
         result = match(self.encode(image), ref_bank.bank, k=self.k, temperature=self.temperature)
-        return PoseResult.from_match(
+        pose = PoseResult.from_match(
             result,
             0,
             mode="nope",
@@ -184,6 +215,8 @@ class NopePoseEstimator:
             R_ref=ref_bank.R_ref,
             ref_pose_source=ref_bank.ref_pose_source,
         )
+        pose.ref_elevation = ref_bank.ref_elevation
+        return pose
 
     def estimate(
         self,
@@ -194,3 +227,22 @@ class NopePoseEstimator:
     ) -> PoseResult:
         """:meth:`reference_bank` then :meth:`match`, for a single pair."""
         return self.match(self.reference_bank(reference, R_ref, ref_polar_deg), query)
+
+
+def _load_elevation_head(spec: str | None, encoder_fingerprint: str):
+    """(head, name) for ``spec`` (see :class:`NopePoseEstimator`); (None, None) for none."""
+    from nope_pl.models.elevation import SHIPPED_HEADS, load_head, resolve_head_path
+
+    if spec is None or spec == "none":
+        return None, None
+    if spec == "auto":
+        for name in SHIPPED_HEADS:
+            path = resolve_head_path(name)
+            if not path.with_suffix(".json").is_file():
+                continue
+            import json
+
+            if json.loads(path.with_suffix(".json").read_text()).get("encoder_fingerprint") == encoder_fingerprint:
+                return load_head(path, encoder_fingerprint)[0], name
+        return None, None
+    return load_head(spec, encoder_fingerprint)[0], str(spec)

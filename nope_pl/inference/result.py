@@ -61,7 +61,7 @@ class PoseResult:
     """Pose estimate of one query; see the module docstring for the two frames."""
 
     mode: Literal["nope", "cad"]
-    template_setting: str  # benchmark | reference_frame | reference_frame_hint | cad
+    template_setting: str  # benchmark | reference_frame | reference_frame_hint | reference_frame_estimated | cad
     template_level: int
     frame: Literal["relative", "absolute"]
     candidates: Tensor  # (N, 3, 3) rotation of each template, in ``frame``
@@ -78,6 +78,9 @@ class PoseResult:
     R_ref: Tensor | None = None  # (3, 3) object -> reference camera (see ``ref_pose_source``)
     ref_pose_source: RefPoseSource = "none"
     ground_truth: GroundTruth | None = None
+    #: the reference elevation behind the templates: {"source": known | given | estimated |
+    #: none, "elevation_deg", "std_deg" and "head" when estimated}
+    ref_elevation: dict | None = None
     extras: dict = field(default_factory=dict)  # e.g. input file names and crop boxes
 
     @classmethod
@@ -230,6 +233,7 @@ class PoseResult:
             "R_query": mat(self.R_query),
             "R_ref": mat(self.R_ref),
             "ref_pose_source": self.ref_pose_source,
+            "ref_elevation": self.ref_elevation,
             "score": float(self.prob[self.pred_idx]),
             "temperature": self.temperature,
             "topk": topk,

@@ -20,10 +20,15 @@ from nope_pl.lit.base import PoseEstimatorModule, PosePrediction
 from nope_pl.lit.schedule import total_training_steps, warmup_cosine_scheduler
 from nope_pl.models.encoder import FrozenEncoder
 from nope_pl.models.unet import PoseConditionedUNet, UNetConfig
-from nope_pl.retrieval import TEMPLATE_SETTINGS, TemplateSet, TemplateSetting, templates_for
+from nope_pl.retrieval import TEMPLATE_SETTINGS, TemplateSet, templates_for
 from nope_pl.retrieval.estimate import ReferenceBanks, build_reference_banks, match_pairs
 
-__all__ = ["NopeModule", "TemplateSetting"]
+__all__ = ["TEST_SETTINGS", "NopeModule", "TestSetting"]
+
+#: what ``test`` can evaluate: the template settings, and the no-hint setting with the
+#: elevation estimated from the reference image
+TEST_SETTINGS = (*TEMPLATE_SETTINGS, "reference_frame_estimated")
+TestSetting = Literal["benchmark", "reference_frame", "reference_frame_hint", "reference_frame_estimated"]
 
 _DTYPES = {"float32": None, "float16": torch.float16, "bfloat16": torch.bfloat16}
 
@@ -44,7 +49,11 @@ class NopeModule(PoseEstimatorModule):
         test_settings: template sets evaluated by ``test``: ``benchmark`` (placed with the
             reference's true pose, the paper's protocol), ``reference_frame`` (reference pose
             unknown: full sphere upright w.r.t. the reference image) and
-            ``reference_frame_hint`` (unknown pose but known reference elevation).
+            ``reference_frame_hint`` (unknown pose but known reference elevation) and
+            ``reference_frame_estimated`` (nothing known: the elevation hint estimated from the
+            reference image by ``elevation_head``).
+        elevation_head: the elevation estimator (:mod:`nope_pl.models.elevation`): a shipped
+            head's name (``protocol``) or a file; needed by ``reference_frame_estimated``.
         temperature: softmax temperature on mean squared latent distances (None: adaptive).
         chunk_size: U-Net items per forward pass when predicting template latents.
         bank_dtype: precision of template prediction: float32, float16 or bfloat16.
@@ -53,7 +62,7 @@ class NopeModule(PoseEstimatorModule):
 
     #: options that ``test --ckpt_path`` takes from the config / command line, not the checkpoint
     EVALUATION_HPARAMS = (
-        "val_template_level", "test_template_level", "test_settings", "temperature",
+        "val_template_level", "test_template_level", "test_settings", "elevation_head", "temperature",
         "chunk_size", "bank_dtype", "topk", "thresholds_deg",
     )
 
@@ -70,7 +79,8 @@ class NopeModule(PoseEstimatorModule):
         min_lr_ratio: float = 0.1,
         val_template_level: int = 0,
         test_template_level: int = 2,
-        test_settings: list[TemplateSetting] = ["benchmark", "reference_frame_hint", "reference_frame"],  # noqa: B006
+        test_settings: list[TestSetting] = ["benchmark", "reference_frame_hint", "reference_frame"],  # noqa: B006
+        elevation_head: str | None = None,
         temperature: float | None = None,
         chunk_size: int = 1024,
         bank_dtype: Literal["float32", "float16", "bfloat16"] = "float32",
@@ -85,7 +95,7 @@ class NopeModule(PoseEstimatorModule):
             unet = UNetConfig(**unet)
         if loss not in ("l2", "l1"):
             raise ValueError(f"loss must be 'l2' or 'l1', got {loss!r}")
-        unknown = set(test_settings) - set(TEMPLATE_SETTINGS)
+        unknown = set(test_settings) - set(TEST_SETTINGS)
         if unknown or not test_settings:
             raise ValueError(f"test_settings: unknown or empty {sorted(unknown) or test_settings}")
         # plain types only (LightningCLI re-reads them with weights_only=True), and the class
@@ -101,6 +111,11 @@ class NopeModule(PoseEstimatorModule):
         self.warmup_steps, self.cosine, self.min_lr_ratio = warmup_steps, cosine, min_lr_ratio
         self.val_template_level, self.test_template_level = val_template_level, test_template_level
         self.test_settings = list(test_settings)
+        if "reference_frame_estimated" in self.test_settings and elevation_head is None:
+            raise ValueError("test_settings: reference_frame_estimated needs elevation_head "
+                             "(a shipped head's name, e.g. 'protocol', or a file)")
+        self.elevation_head_source = elevation_head
+        self.__dict__["_elevation_head"] = None  # loaded on first use; not part of the weights
         self.temperature, self.chunk_size = temperature, chunk_size
         self.bank_dtype = _DTYPES[bank_dtype]
         self.use_latent_cache = use_latent_cache
@@ -161,10 +176,35 @@ class NopeModule(PoseEstimatorModule):
         coarse = trainer is not None and (trainer.validating or trainer.sanity_checking)
         return self.val_template_level if coarse else self.test_template_level
 
-    def templates(self, batch: PairBatch, setting: str, level: int) -> TemplateSet:
+    def templates(
+        self, batch: PairBatch, setting: str, level: int, ref_latent: torch.Tensor | None = None
+    ) -> TemplateSet:
         """Candidate ``R_query_ref`` (B, N, 3, 3) for every pair under a template ``setting``
-        (``reference_frame_hint`` takes each reference's true elevation as the hint)."""
+        (``reference_frame_hint`` takes each reference's true elevation as the hint,
+        ``reference_frame_estimated`` the elevation head's estimate from ``ref_latent``)."""
+        if setting == "reference_frame_estimated":
+            polar = self.estimate_elevation(ref_latent).polar_deg
+            polar = (polar * 10).round() / 10  # 0.1 degree: identical references share templates
+            return templates_for("reference_frame_hint", level, polar_deg=polar.tolist(),
+                                 batch_size=len(batch), dtype=batch.R_ref.dtype)
         return templates_for(setting, level, R_ref=batch.R_ref)
+
+    @property
+    def elevation_head(self):
+        """The elevation estimator, loaded (and checked against the encoder) on first use."""
+        if self.__dict__.get("_elevation_head") is None and self.elevation_head_source is not None:
+            from nope_pl.models.elevation import load_head
+
+            head, _ = load_head(self.elevation_head_source, self.encoder.fingerprint)
+            self.__dict__["_elevation_head"] = head
+        return self.__dict__.get("_elevation_head")
+
+    def estimate_elevation(self, latent: torch.Tensor):
+        """(B, c, h, w) latents -> :class:`~nope_pl.models.elevation.ElevationEstimate`."""
+        head = self.elevation_head
+        if head is None:
+            raise ValueError("no elevation_head: give one to estimate the reference elevation")
+        return head.to(latent.device).estimate(latent.float())
 
     def reference_banks(self, batch: PairBatch, ref_latent: torch.Tensor, setting: str) -> ReferenceBanks:
         """Template banks of the batch's distinct references, memoised for the last batch.
@@ -178,7 +218,7 @@ class NopeModule(PoseEstimatorModule):
         memo = getattr(self, "_bank_memo", None)
         if memo is not None and memo[0] is ref_latent and memo[1] == key:
             return memo[2]
-        templates = self.templates(batch, setting, level)
+        templates = self.templates(batch, setting, level, ref_latent)
         # pairs of one batch come from one split: (object, reference view) identifies a reference
         ref_key = batch.object_idx * 100 + batch.view_idx[:, 0]
         banks = build_reference_banks(

@@ -1,0 +1,150 @@
+"""Camera elevation from one image latent: what NOPE needs when nothing is known of the reference.
+
+Without the reference camera's elevation, NOPE's templates must cover the whole sphere and many
+top-1 answers put the query camera below the object (docs/results.md). The elevation is
+visible in the image (how much of the top one sees, the perspective of the base), so a small
+head on the frozen encoder's latent can read it. It depends on the encoder only, never on the
+U-Net, so one head serves every NOPE checkpoint built on that encoder.
+
+The head classifies the elevation into bins over [0, 90] degrees (the benchmark's upper
+hemisphere), trained with Gaussian soft targets; the estimate is the mean of the predicted
+distribution and its uncertainty the standard deviation.
+
+Files: ``<name>.safetensors`` (float16 weights) and ``<name>.json`` (architecture, the
+encoder's fingerprint, the training data and measured error), written by :func:`save_head` and
+read weights-only by :func:`load_head`.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import torch
+from torch import Tensor, nn
+
+from nope_pl.errors import CheckpointError
+
+__all__ = [
+    "SHIPPED_HEADS",
+    "ElevationConfig",
+    "ElevationEstimate",
+    "ElevationHead",
+    "load_head",
+    "resolve_head_path",
+    "save_head",
+]
+
+#: heads shipped in nope_pl/assets/elevation/, by name (recipe configs in configs/elevation/)
+SHIPPED_HEADS = {"protocol": "nope_small_kl_protocol"}
+
+
+def resolve_head_path(name_or_path: str | Path) -> Path:
+    """A shipped head's name (``protocol``) or a file path -> the path without suffix."""
+    if str(name_or_path) in SHIPPED_HEADS:
+        return Path(__file__).parents[1] / "assets" / "elevation" / SHIPPED_HEADS[str(name_or_path)]
+    return Path(name_or_path).with_suffix("")
+
+
+@dataclass
+class ElevationConfig:
+    latent_channels: int = 4
+    width: int = 64
+    bins: int = 18  # over [0, 90] degrees: 5-degree bins
+    max_deg: float = 90.0
+    target_sigma_deg: float = 5.0  # soft-target width
+
+
+@dataclass
+class ElevationEstimate:
+    """Per image: the elevation estimate and its uncertainty, degrees."""
+
+    elevation_deg: Tensor  # (B,) mean of the predicted distribution
+    std_deg: Tensor  # (B,) its standard deviation
+    prob: Tensor  # (B, bins)
+
+    @property
+    def polar_deg(self) -> Tensor:
+        """90 - elevation: the camera's polar angle from the object's up axis."""
+        return 90.0 - self.elevation_deg
+
+
+def _block(c_in: int, c_out: int, stride: int) -> nn.Sequential:
+    return nn.Sequential(
+        nn.Conv2d(c_in, c_out, 3, stride=stride, padding=1),
+        nn.GroupNorm(8, c_out),
+        nn.SiLU(),
+    )
+
+
+class ElevationHead(nn.Module):
+    """``(B, c, h, w)`` latent -> logits over elevation bins (B, bins)."""
+
+    def __init__(self, config: ElevationConfig | None = None) -> None:
+        super().__init__()
+        self.config = config or ElevationConfig()
+        c, w = self.config.latent_channels, self.config.width
+        self.features = nn.Sequential(
+            _block(c, w, 1), _block(w, w, 2), _block(w, 2 * w, 2), _block(2 * w, 2 * w, 1),
+            nn.AdaptiveAvgPool2d(1), nn.Flatten(),
+        )
+        self.classifier = nn.Linear(2 * w, self.config.bins)
+        step = self.config.max_deg / self.config.bins
+        self.register_buffer("centres_deg", torch.arange(self.config.bins) * step + step / 2,
+                             persistent=False)
+
+    def forward(self, latent: Tensor) -> Tensor:
+        return self.classifier(self.features(latent))
+
+    def soft_targets(self, elevation_deg: Tensor) -> Tensor:
+        """(B,) true elevations -> (B, bins) Gaussian soft labels."""
+        d = self.centres_deg[None] - elevation_deg.clamp(0, self.config.max_deg)[:, None]
+        w = torch.exp(-0.5 * (d / self.config.target_sigma_deg) ** 2)
+        return w / w.sum(-1, keepdim=True)
+
+    def loss(self, latent: Tensor, elevation_deg: Tensor) -> Tensor:
+        logp = torch.log_softmax(self(latent).float(), -1)
+        return -(self.soft_targets(elevation_deg) * logp).sum(-1).mean()
+
+    @torch.no_grad()
+    def estimate(self, latent: Tensor) -> ElevationEstimate:
+        prob = torch.softmax(self(latent).float(), -1)
+        mean = (prob * self.centres_deg).sum(-1)
+        std = ((prob * (self.centres_deg[None] - mean[:, None]) ** 2).sum(-1)).sqrt()
+        return ElevationEstimate(mean, std, prob)
+
+
+def save_head(head: ElevationHead, path: str | Path, encoder_fingerprint: str, info: dict) -> Path:
+    """``path``.safetensors (float16) + ``path``.json (config, encoder fingerprint, ``info``)."""
+    from safetensors.torch import save_file
+
+    from nope_pl.atomic import atomic_path, atomic_write_json
+
+    path = Path(path).with_suffix("")
+    weights = {k: v.detach().to(torch.float16).contiguous() for k, v in head.state_dict().items()}
+    with atomic_path(path.with_suffix(".safetensors")) as tmp:
+        save_file(weights, str(tmp))
+    atomic_write_json(path.with_suffix(".json"), {
+        "config": asdict(head.config), "encoder_fingerprint": encoder_fingerprint, **info,
+    })
+    return path.with_suffix(".safetensors")
+
+
+def load_head(path: str | Path, encoder_fingerprint: str | None = None) -> tuple[ElevationHead, dict]:
+    """The head and its metadata; a clear error if the encoder it was trained on differs."""
+    from safetensors.torch import load_file
+
+    path = resolve_head_path(path)
+    weights, meta_path = path.with_suffix(".safetensors"), path.with_suffix(".json")
+    if not weights.is_file() or not meta_path.is_file():
+        raise CheckpointError(f"elevation head {path}: expected {weights.name} and {meta_path.name}")
+    meta = json.loads(meta_path.read_text())
+    if encoder_fingerprint is not None and meta.get("encoder_fingerprint") != encoder_fingerprint:
+        raise CheckpointError(
+            f"elevation head {path}: trained on encoder {meta.get('encoder_fingerprint')!r}, "
+            f"this model's encoder is {encoder_fingerprint!r}"
+        )
+    head = ElevationHead(ElevationConfig(**meta["config"]))
+    head.load_state_dict({k: v.float() for k, v in load_file(str(weights)).items()})
+    return head.eval(), meta

@@ -1,0 +1,106 @@
+"""The reference-elevation head: its distribution, its files, the shipped head's accuracy on
+objects it never saw, and its use by `pose` when nothing is known of the reference."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import torch
+
+from nope_pl.errors import CheckpointError
+from nope_pl.models.elevation import (
+    ElevationConfig,
+    ElevationHead,
+    load_head,
+    resolve_head_path,
+    save_head,
+)
+
+
+def test_estimate_is_the_mean_and_spread_of_the_bin_distribution():
+    head = ElevationHead(ElevationConfig(bins=18))
+    assert head.centres_deg[0] == 2.5 and head.centres_deg[-1] == 87.5
+    with torch.no_grad():  # a head that always puts all its mass on the bin 40-45 degrees
+        for p in head.parameters():
+            p.zero_()
+        head.classifier.bias[8] = 50.0
+    est = head.estimate(torch.zeros(2, 4, 16, 16))
+    torch.testing.assert_close(est.elevation_deg, torch.full((2,), 42.5))
+    assert float(est.std_deg.max()) < 1e-3 and torch.allclose(est.polar_deg, torch.full((2,), 47.5))
+    targets = head.soft_targets(torch.tensor([42.5, 0.0]))
+    assert targets.argmax(-1).tolist() == [8, 0] and torch.allclose(targets.sum(-1), torch.ones(2))
+
+
+def test_files_round_trip_in_float16_and_check_the_encoder(tmp_path):
+    head = ElevationHead()
+    path = save_head(head, tmp_path / "head", "enc-1", {"trained_on": "test"})
+    assert path.stat().st_size < 1_000_000  # float16, about 0.5 MB
+    loaded, meta = load_head(tmp_path / "head", "enc-1")
+    assert meta["trained_on"] == "test"
+    x = torch.randn(3, 4, 16, 16)
+    torch.testing.assert_close(loaded(x), head.half().float()(x), atol=1e-2, rtol=1e-2)
+    with pytest.raises(CheckpointError, match="trained on encoder 'enc-1'"):
+        load_head(tmp_path / "head", "enc-2")
+    with pytest.raises(CheckpointError, match="expected head.safetensors"):
+        load_head(tmp_path / "missing" / "head")
+
+
+def test_the_shipped_head_is_for_the_embedded_encoder():
+    meta = json.loads(resolve_head_path("protocol").with_suffix(".json").read_text())
+    from nope_pl.models.encoder import FrozenEncoder
+
+    assert meta["encoder_fingerprint"] == FrozenEncoder("embedded").fingerprint
+    assert meta["trained_on"]["split"] == "train"  # the 13 training categories only
+
+
+@pytest.mark.slow
+def test_shipped_head_error_on_unseen_objects_is_bounded(tmp_path):
+    """Fresh renders (a dataset seed no shipped model was trained with) of unseen categories:
+    the mean absolute elevation error stays under a pinned bound (validation: 14.5 deg)."""
+    from nope_pl.render import egl_available, render_dataset
+
+    ok, why = egl_available()
+    if not ok:
+        pytest.skip(f"EGL unavailable: {why[:200]}")
+    from nope_pl.data.dataset import load_rgba, read_split, rgba_to_tensors, view_image_path
+    from nope_pl.lit.elevation import elevation_deg
+    from nope_pl.models.encoder import FrozenEncoder
+
+    root = render_dataset(tmp_path / "ds", {"unseen": 2}, image_size=64, seed=4242, workers=0,
+                          progress=False)
+    split = read_split(root, "unseen")
+    images = torch.stack([rgba_to_tensors(load_rgba(view_image_path(split.root, r.idx, v)))[0]
+                          for r in split.records for v in range(10)])
+    truth = elevation_deg(split.T_cam_obj[:, :, :3, :3].reshape(-1, 3, 3).float())
+    head, _ = load_head("protocol")
+    est = head.estimate(FrozenEncoder("embedded").encode(images))
+    mae = float((est.elevation_deg - truth).abs().mean())
+    assert mae < 20.0, mae
+    assert float(est.std_deg.mean()) > 1.0  # an uncertainty, not a point mass
+
+
+def test_pose_estimates_the_elevation_when_nothing_is_known(tiny_ckpt, tiny_dataset, tmp_path):
+    from nope_pl.inference import read_checkpoint
+    from nope_pl.pose_cli import main
+
+    encoder = read_checkpoint(tiny_ckpt).build().encoder
+    save_head(ElevationHead(ElevationConfig(latent_channels=encoder.latent_channels)),
+              tmp_path / "head", encoder.fingerprint, {})
+    view = str(tiny_dataset / "unseen" / "images" / "000000" / "000000_ref.png")
+    out = tmp_path / "out"
+    argv = ["--ckpt", str(tiny_ckpt), "--ref", view, "--query", view, "--level", "0",
+            "--no-figure", "--elevation-head", str(tmp_path / "head"), "--out", str(out)]
+    assert main(argv) == 0
+    pose = json.loads((out / "pose.json").read_text())
+    assert pose["template_setting"] == "reference_frame_estimated" and pose["num_templates"] == 25
+    e = pose["ref_elevation"]
+    assert e["source"] == "estimated" and 0 <= e["elevation_deg"] <= 90 and e["std_deg"] > 0
+    # a given elevation wins, and `--elevation-head none` keeps the full sphere
+    assert main([*argv, "--ref-elevation-deg", "30", "--out", str(tmp_path / "o2")]) == 0
+    given = json.loads((tmp_path / "o2" / "pose.json").read_text())
+    assert given["template_setting"] == "reference_frame_hint"
+    assert given["ref_elevation"] == {"source": "given", "elevation_deg": 30.0}
+    assert main([*argv[:-4], "--elevation-head", "none", "--out", str(tmp_path / "o3")]) == 0
+    none = json.loads((tmp_path / "o3" / "pose.json").read_text())
+    assert none["template_setting"] == "reference_frame" and none["num_templates"] == 42
