@@ -58,6 +58,15 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--ref-mask", help="reference mask (non-zero = object)")
     g.add_argument("--query-mask", help="query mask")
     g.add_argument("--ref-bbox", help="reference object box x_min,y_min,x_max,y_max (pixels)")
+    g.add_argument("--query-dir", metavar="DIR",
+                   help="many queries: every image of DIR (name order) against one --ref; the "
+                   "bank is built once (frames.csv/.jsonl, rotation.png)")
+    g.add_argument("--query-video", metavar="FILE",
+                   help="many queries: every frame of a video file (OpenCV) against one --ref")
+    g.add_argument("--every", type=int, default=1, metavar="N",
+                   help="--query-dir/--query-video: take every N-th frame (default 1)")
+    g.add_argument("--max-frames", type=int, default=None, metavar="N",
+                   help="--query-dir/--query-video: stop after N frames")
     g.add_argument("--query-bbox", help="query object box x_min,y_min,x_max,y_max")
     g.add_argument(
         "--pairs",
@@ -647,8 +656,15 @@ SUMMARY_COLUMNS = (
 def _run(args: argparse.Namespace) -> int:
     if args.pairs and (args.ref or args.query):
         raise InputError("--pairs replaces --ref/--query: give one or the other")
+    sequence = args.query_dir or args.query_video
+    if sequence and (args.query or args.pairs):
+        raise InputError("--query-dir/--query-video replace --query and --pairs: give one of them")
+    if args.query_dir and args.query_video:
+        raise InputError("give one of --query-dir or --query-video")
     out = Path(args.out)
     runner = PoseRunner(args)
+    if sequence:
+        return _run_sequence(args, runner, out)
     if not args.pairs:
         record = runner.run(_single_pair(args, runner.record), out)
         _print_result(record, out)
@@ -669,6 +685,33 @@ def _run(args: argparse.Namespace) -> int:
         writer.writerows(rows)
     print(f"{len(pairs) - failed}/{len(pairs)} pairs done -> {out / 'summary.csv'}")
     return 1 if failed else 0
+
+
+def _run_sequence(args: argparse.Namespace, runner: PoseRunner, out: Path) -> int:
+    """One reference, every frame of a folder or video: the bank once, one record per frame."""
+    import time
+
+    from nope_pl.inference.sequence import iter_frames, track, write_sequence
+
+    if runner.cad or not args.ref:
+        raise InputError("--query-dir/--query-video need NOPE (--ckpt) and one --ref")
+    pair = _single_pair(argparse.Namespace(**{**vars(args), "query": args.ref}), runner.record)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", InputWarning)
+        ref = runner._load(pair.ref, pair.ref_mask, pair.ref_bbox, "--ref")
+    for message in ref.warnings:
+        print(f"warning: {message}", file=sys.stderr)
+    R_ref = runner._pose(pair.ref, pair.ref_pose, "--ref-pose")
+    start = time.perf_counter()
+    bank = runner._reference_bank(ref, pair, R_ref)
+    bank_s = time.perf_counter() - start
+    frames = iter_frames(args.query_dir, args.query_video, args.every, args.max_frames)
+    result = track(runner.estimator, bank, frames, bbox=args.query_bbox)
+    result.bank_s = bank_s
+    write_sequence(result, out, bank.ref_elevation)
+    print(f"{len(result.records)} frames: bank {bank_s:.2f} s once, then {result.fps:.1f} frames/s "
+          f"({bank.template_setting} templates) -> {out / 'frames.csv'}, {out / 'rotation.png'}")
+    return 0
 
 
 def _print_result(record: dict, out: Path) -> None:
