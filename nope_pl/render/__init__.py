@@ -7,14 +7,6 @@ Data flow: ``CATEGORIES[name].generate(seed)`` (or a mesh file) -> normalised, c
 """
 
 from nope_pl.render.benchmark import benchmark_render
-from nope_pl.render.categories import (
-    CATEGORIES,
-    SHAPENET_SYNSETS,
-    TRAIN_CATEGORIES,
-    UNSEEN_CATEGORIES,
-    Category,
-    ProceduralObject,
-)
 from nope_pl.render.dataset import (
     METADATA_NAME,
     SPLITS,
@@ -22,6 +14,14 @@ from nope_pl.render.dataset import (
     ObjectRenderError,
     plan_split,
     render_dataset,
+)
+from nope_pl.render.procedural.categories import (
+    CATEGORIES,
+    SHAPENET_SYNSETS,
+    TRAIN_CATEGORIES,
+    UNSEEN_CATEGORIES,
+    Category,
+    ProceduralObject,
 )
 from nope_pl.render.renderer import (
     EGLUnavailableError,

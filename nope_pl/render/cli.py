@@ -208,8 +208,8 @@ def build_preview_parser() -> argparse.ArgumentParser:
 
 
 def preview_main(argv: list[str]) -> int:
-    from nope_pl.render.categories import CATEGORIES
     from nope_pl.render.preview import contact_sheet, save_png, template_sheet
+    from nope_pl.render.procedural.categories import CATEGORIES
     from nope_pl.render.renderer import EGLUnavailableError
     from nope_pl.render.sources import build_mesh, folder_sources, load_mesh_file, shapenet_sources
 

@@ -36,7 +36,7 @@ import torch
 
 from nope_pl.atomic import atomic_write_text
 from nope_pl.geometry import Symmetry, sample_upper_hemisphere_poses
-from nope_pl.render.categories import TRAIN_CATEGORIES, UNSEEN_CATEGORIES
+from nope_pl.render.procedural.categories import TRAIN_CATEGORIES, UNSEEN_CATEGORIES
 from nope_pl.render.renderer import (
     Renderer,
     default_camera_distance,

@@ -13,7 +13,7 @@ import trimesh
 
 from nope_pl.atomic import atomic_path
 from nope_pl.geometry import camera_position_from_spherical, look_at, template_poses
-from nope_pl.render.categories import CATEGORIES, TRAIN_CATEGORIES, UNSEEN_CATEGORIES
+from nope_pl.render.procedural.categories import CATEGORIES, TRAIN_CATEGORIES, UNSEEN_CATEGORIES
 from nope_pl.render.renderer import Renderer, default_camera_distance, default_intrinsics
 
 __all__ = [

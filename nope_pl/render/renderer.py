@@ -279,7 +279,7 @@ def _as_numpy(x) -> np.ndarray:
 
 def _mesh_arrays(mesh: trimesh.Trimesh) -> tuple[np.ndarray, np.ndarray]:
     """Interleaved (V, 9) float32 [position, normal, colour] and (F, 3) uint32 indices."""
-    from nope_pl.render.meshes import DEFAULT_COLOUR, mesh_vertex_colours
+    from nope_pl.render.procedural.meshes import DEFAULT_COLOUR, mesh_vertex_colours
 
     vertices = np.asarray(mesh.vertices, dtype=np.float32)
     faces = np.asarray(mesh.faces, dtype=np.uint32)

@@ -2,7 +2,7 @@
 
 Every source yields :class:`ObjectSource` entries (category, id, how to rebuild the mesh, and
 the symmetry if the source knows it) and every mesh goes through the same preparation
-(:func:`nope_pl.render.meshes.prepare_mesh`): +z up, centred on the bounding-box centre, bbox
+(:func:`nope_pl.render.procedural.meshes.prepare_mesh`): +z up, centred on the bounding-box centre, bbox
 diagonal 1. A dataset record's ``mesh_source`` is enough to rebuild its mesh
 (:func:`load_record_mesh`).
 
@@ -28,8 +28,8 @@ import numpy as np
 import trimesh
 
 from nope_pl.geometry import Symmetry
-from nope_pl.render.categories import CATEGORIES, SHAPENET_SYNSETS, UNSEEN_CATEGORIES
-from nope_pl.render.meshes import prepare_mesh
+from nope_pl.render.procedural.categories import CATEGORIES, SHAPENET_SYNSETS, UNSEEN_CATEGORIES
+from nope_pl.render.procedural.meshes import prepare_mesh
 
 __all__ = [
     "MESH_EXTENSIONS",

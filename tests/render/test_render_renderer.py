@@ -20,9 +20,9 @@ from nope_pl.render import (
     sample_light,
 )
 from nope_pl.render.dataset import check_views, sample_views
-from nope_pl.render.meshes import make_mesh, split_creases
+from nope_pl.render.procedural.meshes import make_mesh, split_creases
+from nope_pl.render.procedural.shapes import box, ellipsoid
 from nope_pl.render.renderer import LIGHT_BOUNDS
-from nope_pl.render.shapes import box, ellipsoid
 
 _OK, _WHY = egl_available()
 pytestmark = pytest.mark.skipif(not _OK, reason=f"EGL unavailable: {_WHY[:200]}")

@@ -10,9 +10,9 @@ from __future__ import annotations
 import numpy as np
 
 from nope_pl.geometry import Symmetry
-from nope_pl.render.assembly import Assembly
-from nope_pl.render.categories.common import Materials, pick
-from nope_pl.render.shapes import (
+from nope_pl.render.procedural.assembly import Assembly
+from nope_pl.render.procedural.categories.common import Materials, pick
+from nope_pl.render.procedural.shapes import (
     arc_points,
     box,
     chaikin,
@@ -24,7 +24,7 @@ from nope_pl.render.shapes import (
     sheet,
     tube,
 )
-from nope_pl.render.textures import hsv
+from nope_pl.render.procedural.textures import hsv
 
 __all__ = ["rifle", "bottle", "guitar", "mug", "pistol"]
 

@@ -3,7 +3,7 @@
 A :class:`Texture` maps vertex positions (V, 3) to RGB in [0, 1] (V, 3). Geometric pattern
 parameters (stripe periods, band edges) are in design units; noise frequencies are in cycles
 per object diagonal (``scale`` = 1 / diagonal), so a noise setting looks alike on a mug and on a
-bus. Meshes are refined where a texture changes (:mod:`nope_pl.render.refine`), so patterns
+bus. Meshes are refined where a texture changes (:mod:`nope_pl.render.procedural.refine`), so patterns
 are resolved down to ``min_edge_fraction`` of the object. Value noise is seeded per texture, so
 an object's appearance is a pure function of its seed.
 

@@ -11,9 +11,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from nope_pl.render.assembly import Assembly
-from nope_pl.render.shapes import cylinder, ellipsoid, frustum, tube
-from nope_pl.render.textures import (
+from nope_pl.render.procedural.assembly import Assembly
+from nope_pl.render.procedural.shapes import cylinder, ellipsoid, frustum, tube
+from nope_pl.render.procedural.textures import (
     Bands,
     Blend,
     Colour,

@@ -8,9 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from nope_pl.render.assembly import Assembly
-from nope_pl.render.categories.common import Materials, pick
-from nope_pl.render.shapes import (
+from nope_pl.render.procedural.assembly import Assembly
+from nope_pl.render.procedural.categories.common import Materials, pick
+from nope_pl.render.procedural.shapes import (
     arc_points,
     box,
     cylinder,

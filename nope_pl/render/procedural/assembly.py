@@ -8,16 +8,16 @@ import numpy as np
 import trimesh
 
 from nope_pl.geometry import Symmetry
-from nope_pl.render.meshes import (
+from nope_pl.render.procedural.meshes import (
     DEFAULT_CREASE_DEG,
     make_mesh,
     normalise_vertices,
     remove_degenerate_faces,
     split_creases,
 )
-from nope_pl.render.refine import refine
-from nope_pl.render.shapes import Geom
-from nope_pl.render.textures import Texture
+from nope_pl.render.procedural.refine import refine
+from nope_pl.render.procedural.shapes import Geom
+from nope_pl.render.procedural.textures import Texture
 
 __all__ = ["Part", "Assembly", "MAX_EDGE_FRACTION"]
 

@@ -16,8 +16,8 @@ import numpy as np
 import trimesh
 
 from nope_pl.geometry import Symmetry
-from nope_pl.render.assembly import Assembly
-from nope_pl.render.categories import appliances, furniture, handheld, vehicles
+from nope_pl.render.procedural.assembly import Assembly
+from nope_pl.render.procedural.categories import appliances, furniture, handheld, vehicles
 
 __all__ = [
     "CATEGORIES",

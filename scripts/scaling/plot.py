@@ -1,0 +1,86 @@
+"""Plots and the Markdown table of the scaling study from docs/results/scaling/.
+
+    .venv/bin/python scripts/scaling/plot.py
+
+Reads every ``<row>_table1.json`` (Table 1 of the row's last checkpoint, 337 templates,
+benchmark setting) and ``<row>_metrics.csv`` (its training log); writes
+``acc_vs_objects.png``, ``acc_vs_steps.png`` and prints the table of docs/results.md.
+Rows are listed in ``ROWS`` with the factor they change.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+HERE = Path(__file__).resolve().parents[2] / "docs" / "results" / "scaling"
+#: row name -> (training objects per category, steps, what changes vs the quickstart)
+ROWS = {
+    "quickstart": (40, 2400, "baseline"),
+    "objects150": (150, 2400, "training objects 40 -> 150"),
+    "objects500": (500, 2400, "training objects 40 -> 500"),
+}
+
+
+def _mean(table: dict, split: str, k: str, what: str) -> float:
+    return table["settings"]["benchmark"][split]["mean"][k][what]
+
+
+def main() -> None:
+    rows = []
+    for name, (objects, steps, change) in ROWS.items():
+        path = HERE / f"{name}_table1.json"
+        if not path.is_file():
+            continue
+        t = json.loads(path.read_text())
+        rows.append((name, objects, steps, change, {
+            "unseen_top1": _mean(t, "unseen", "top1", "acc30"),
+            "unseen_top3": _mean(t, "unseen", "top3", "acc30"),
+            "unseen_top5": _mean(t, "unseen", "top5", "acc30"),
+            "unseen_median": _mean(t, "unseen", "top1", "median_deg"),
+            "novel_top1": _mean(t, "novel_instances", "top1", "acc30"),
+        }))
+    print("| row | objects/category | steps | change | unseen top-1 | top-3 | top-5 | top-1 median | novel top-1 |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for name, objects, steps, change, m in rows:
+        print(f"| {name} | {objects} | {steps} | {change} | {m['unseen_top1']:.1f} | {m['unseen_top3']:.1f} | "
+              f"{m['unseen_top5']:.1f} | {m['unseen_median']:.1f} | {m['novel_top1']:.1f} |")
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    xs = [r[1] for r in rows]
+    for key, label in (("unseen_top1", "unseen top-1"), ("unseen_top5", "unseen top-5"),
+                       ("novel_top1", "novel instances top-1")):
+        ax.plot(xs, [r[4][key] for r in rows], marker="o", label=label)
+    ax.axhline(59.8, ls="--", color="grey", label="paper unseen top-1 (59.8)")
+    ax.set(xscale="log", xlabel="training objects per category (13 categories)",
+           ylabel="Acc30 (%), 337 templates", title="Acc30 vs training objects (2,400 steps)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(HERE / "acc_vs_objects.png", dpi=110)
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for name, objects, *_ in rows:
+        log = HERE / f"{name}_metrics.csv"
+        if not log.is_file():
+            continue
+        pts = [(int(r["step"]) + 1, float(r["val/acc30"])) for r in csv.DictReader(log.open())
+               if r.get("val/acc30")]
+        ax.plot(*zip(*pts), marker="o", label=f"{objects} objects/category")
+    ax.set(xlabel="training step", ylabel="unseen top-1 Acc30 (%), 25 templates",
+           title="validation Acc30 vs steps")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(HERE / "acc_vs_steps.png", dpi=110)
+    print(f"plots in {HERE}")
+
+
+if __name__ == "__main__":
+    main()
