@@ -25,6 +25,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
+from nope_pl.data.format import METADATA_NAME
 from nope_pl.pose_cli import main as pose_main
 from nope_pl.runtime import tune_cpu_allocator
 
@@ -52,7 +53,7 @@ def main() -> None:
     p.add_argument("--out", required=True)
     args = p.parse_args()
     tune_cpu_allocator()  # as the python -m nope_pl entry point does
-    records = json.loads((Path(args.split_dir) / "metaData_shapeNet.json").read_text())
+    records = json.loads((Path(args.split_dir) / METADATA_NAME).read_text())
     out = Path(args.out)
     todo, summary = list(RULES), []
     with tempfile.TemporaryDirectory() as tmp:

@@ -19,6 +19,13 @@ import torch
 from torch.utils.data import Dataset
 
 from nope_pl.data.batch import SYMMETRY_KIND_CODES, PairBatch
+from nope_pl.data.format import (  # noqa: F401  (re-exported: the reader's names)
+    METADATA_NAME,
+    POSES_NAME,
+    VIEWS_PER_KIND,
+    object_dir,
+    view_image_path,
+)
 from nope_pl.errors import NopeError
 from nope_pl.geometry import Symmetry, pose_problem, relative_rotation
 
@@ -37,8 +44,6 @@ __all__ = [
     "EvalPairDataset",
 ]
 
-METADATA_NAME = "metaData_shapeNet.json"
-VIEWS_PER_KIND = 5  # 5 reference and 5 query views per object
 
 
 class DatasetError(NopeError):
@@ -79,11 +84,6 @@ def split_exists(root: str | Path, split: str) -> bool:
     return (Path(root) / split / METADATA_NAME).is_file()
 
 
-def view_image_path(split_root: Path, idx: int, view: int) -> Path:
-    kind = "ref" if view < VIEWS_PER_KIND else "query"
-    return split_root / "images" / f"{idx:06d}" / f"{view % VIEWS_PER_KIND:06d}_{kind}.png"
-
-
 def read_split(root: str | Path, split: str) -> SplitIndex:
     """Read ``<root>/<split>/metaData_shapeNet.json`` and every object's ``poses.npz``."""
     split_root = Path(root) / split
@@ -119,7 +119,7 @@ def read_split(root: str | Path, split: str) -> SplitIndex:
                 raw=entry,
             )
         )
-        pose_path = split_root / "images" / f"{idx:06d}" / "poses.npz"
+        pose_path = object_dir(split_root, idx) / POSES_NAME
         if not pose_path.is_file():
             raise DatasetError(f"{pose_path}: missing (object {entry['obj_id']!r}, record {idx})")
         with np.load(pose_path) as npz:

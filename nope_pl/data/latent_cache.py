@@ -15,13 +15,12 @@ from typing import Protocol
 import torch
 
 from nope_pl.atomic import atomic_path, atomic_write_json
-from nope_pl.data.dataset import (
+from nope_pl.data.dataset import DatasetError, SplitIndex, load_rgba, rgba_to_tensors
+from nope_pl.data.format import (
     METADATA_NAME,
+    POSES_NAME,
     VIEWS_PER_KIND,
-    DatasetError,
-    SplitIndex,
-    load_rgba,
-    rgba_to_tensors,
+    object_dir,
     view_image_path,
 )
 from nope_pl.progress import progress_iter
@@ -45,7 +44,7 @@ def dataset_fingerprint(split: SplitIndex) -> str:
     h = hashlib.blake2b(digest_size=16)
     paths = [split.root / METADATA_NAME]
     for record in split.records:
-        paths.append(split.root / "images" / f"{record.idx:06d}" / "poses.npz")
+        paths.append(object_dir(split.root, record.idx) / POSES_NAME)
         paths += [view_image_path(split.root, record.idx, v) for v in range(2 * VIEWS_PER_KIND)]
     for path in paths:
         try:

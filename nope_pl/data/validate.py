@@ -30,18 +30,20 @@ from pathlib import Path
 
 import numpy as np
 
-from nope_pl.data.dataset import (
+from nope_pl.data.dataset import DatasetError
+from nope_pl.data.format import (
     METADATA_NAME,
+    POSES_NAME,
+    RECORD_NAME,
     VIEWS_PER_KIND,
-    DatasetError,
+    object_dir,
+    view_file_name,
     view_image_path,
 )
 from nope_pl.geometry import Symmetry, pose_problem
 
 __all__ = ["Problem", "check_dataset", "check_split", "find_splits", "require_valid_split"]
 
-POSES_NAME = "poses.npz"
-RECORD_NAME = "record.json"  # per-object record written by the renderer (optional)
 #: how many problems a training/evaluation command lists before "... and N more"
 MAX_LISTED = 20
 
@@ -65,10 +67,7 @@ def find_splits(root: str | Path) -> list[Path]:
 
 
 def _expected_files() -> set[str]:
-    names = {POSES_NAME, RECORD_NAME}
-    for v in range(2 * VIEWS_PER_KIND):
-        names.add(view_image_path(Path("."), 0, v).name)
-    return names
+    return {POSES_NAME, RECORD_NAME, *(view_file_name(v) for v in range(2 * VIEWS_PER_KIND))}
 
 
 def _read_metadata(split_root: Path, problems: list[Problem]) -> list[dict] | None:
@@ -196,7 +195,7 @@ def check_split(split_root: str | Path, deep: bool = True, progress: bool = Fals
 
         indices = progress_iter(indices, desc=f"check {split_root.name}", unit="obj")
     for idx in indices:
-        folder = images / f"{idx:06d}"
+        folder = object_dir(split_root, idx)
         if not folder.is_dir():
             obj = entries[idx].get("obj_id") if isinstance(entries[idx], dict) else None
             problems.append(Problem(folder, f"missing: the images of record {idx} ({obj!r})"))

@@ -35,6 +35,14 @@ import numpy as np
 import torch
 
 from nope_pl.atomic import atomic_write_text
+from nope_pl.data.format import (  # noqa: F401  (re-exported by nope_pl.render)
+    MANIFEST_NAME,
+    METADATA_NAME,
+    POSES_NAME,
+    RECORD_NAME,
+    VIEWS_PER_KIND,
+    view_file_name,
+)
 from nope_pl.geometry import Symmetry, sample_upper_hemisphere_poses
 from nope_pl.render.procedural.categories import TRAIN_CATEGORIES, UNSEEN_CATEGORIES
 from nope_pl.render.renderer import (
@@ -69,11 +77,8 @@ __all__ = [
 ]
 
 SPLITS = ("train", "novel_instances", "unseen")
-METADATA_NAME = "metaData_shapeNet.json"
-MANIFEST_NAME = "render_config.json"
-RECORD_NAME = "record.json"  # the object's metadata record, next to its images
-NUM_REF_VIEWS = 5
-NUM_QUERY_VIEWS = 5
+NUM_REF_VIEWS = VIEWS_PER_KIND  # the layout (nope_pl.data.format) fixes both
+NUM_QUERY_VIEWS = VIEWS_PER_KIND
 #: Bumped whenever generators or rendering change what a seed produces.
 GENERATOR_VERSION = 1
 #: Seconds to wait for the next finished object before declaring a worker stuck.
@@ -261,12 +266,10 @@ def write_object(split_dir: Path, spec: ObjectSpec, renderer: Renderer) -> dict:
     if tmp.exists():
         shutil.rmtree(tmp)
     tmp.mkdir(parents=True)
-    for v in range(NUM_REF_VIEWS):
-        _write_png(tmp / f"{v:06d}_ref.png", rgba[v])
-    for v in range(NUM_QUERY_VIEWS):
-        _write_png(tmp / f"{v:06d}_query.png", rgba[NUM_REF_VIEWS + v])
+    for v in range(NUM_REF_VIEWS + NUM_QUERY_VIEWS):
+        _write_png(tmp / view_file_name(v), rgba[v])
     K = default_intrinsics((renderer.width, renderer.height)).numpy().astype(np.float32)
-    np.savez(tmp / "poses.npz", ref=T[:NUM_REF_VIEWS], query=T[NUM_REF_VIEWS:], K=K)
+    np.savez(tmp / POSES_NAME, ref=T[:NUM_REF_VIEWS], query=T[NUM_REF_VIEWS:], K=K)
     (tmp / RECORD_NAME).write_text(json.dumps(record, indent=1))
     os.replace(tmp, final)  # atomic: a visible object folder is always complete
     return record

@@ -72,7 +72,7 @@ def main() -> None:
             continue
         pts = [(int(r["step"]) + 1, float(r["val/acc30"])) for r in csv.DictReader(log.open())
                if r.get("val/acc30")]
-        ax.plot(*zip(*pts), marker="o", label=f"{objects} objects/category")
+        ax.plot(*zip(*pts, strict=True), marker="o", label=f"{objects} objects/category")
     ax.set(xlabel="training step", ylabel="unseen top-1 Acc30 (%), 25 templates",
            title="validation Acc30 vs steps")
     ax.grid(alpha=0.3)
