@@ -31,6 +31,8 @@ def _value(result: PoseErrorResult, group: str, k: int, metric: str) -> float:
     stats = result.category_mean[k] if group == "mean" else result.per_category[group][k]
     if metric == "median":
         return stats.median_deg
+    if metric == "flips":
+        return stats.flip_pct
     return stats.acc_pct[float(metric.removeprefix("acc"))]
 
 
@@ -45,6 +47,8 @@ def table1_rows(
     for k in topk:
         for metric in metrics:
             rows.append([f"top{k} {metric}", *[_value(results[s], g, k, metric) for _, s, g in columns]])
+    # front/back confusions: share of top-1 errors >= 150 degrees (FLIP_THRESHOLD_DEG)
+    rows.append([f"top{topk[0]} flips (%)", *[_value(results[s], g, topk[0], "flips") for _, s, g in columns]])
     return header, rows
 
 
@@ -79,6 +83,7 @@ def results_to_json(results: dict[str, PoseErrorResult]) -> dict:
                     "count": s.count,
                     "median_deg": None if math.isnan(s.median_deg) else s.median_deg,
                     **{f"acc{t:g}": (None if math.isnan(a) else a) for t, a in s.acc_pct.items()},
+                    "flip150": None if math.isnan(s.flip_pct) else s.flip_pct,
                 }
                 for k, s in by_k.items()
             }

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import torch
 from torchmetrics import Metric
@@ -30,7 +30,7 @@ from torchmetrics.utilities import dim_zero_cat
 
 from nope_pl.metrics.functional import accuracy_pct, median_error_deg, topk_errors
 
-__all__ = ["PoseErrorMetric", "PoseErrorResult", "ErrorStats"]
+__all__ = ["FLIP_THRESHOLD_DEG", "PoseErrorMetric", "PoseErrorResult", "ErrorStats"]
 
 
 @dataclass
@@ -43,6 +43,12 @@ class ErrorStats:
     count: int  # number of samples (for ``category_mean``: samples of the averaged categories)
     median_deg: float  # NaN when count == 0
     acc_pct: dict[float, float]  # threshold_deg -> percent of errors <= threshold_deg
+    #: percent of errors >= FLIP_THRESHOLD_DEG: answers close to the opposite view (front/back)
+    flip_pct: float = field(default=math.nan, compare=False)
+
+
+#: an error at least this large counts as a flip (the answer faces the other way)
+FLIP_THRESHOLD_DEG = 150.0
 
 
 @dataclass
@@ -169,6 +175,8 @@ class PoseErrorMetric(Metric):
             count=errors_deg.numel(),
             median_deg=float(median_error_deg(errors_deg)),
             acc_pct={t: float(accuracy_pct(errors_deg, t)) for t in self.thresholds_deg},
+            flip_pct=(float((errors_deg >= FLIP_THRESHOLD_DEG).float().mean() * 100)
+                      if errors_deg.numel() else math.nan),
         )
 
     def _mean_stats(self, stats: list[ErrorStats]) -> ErrorStats:
@@ -181,6 +189,7 @@ class PoseErrorMetric(Metric):
             acc_pct={
                 t: sum(s.acc_pct[t] for s in present) / len(present) for t in self.thresholds_deg
             },
+            flip_pct=sum(s.flip_pct for s in present) / len(present),
         )
 
 

@@ -163,3 +163,11 @@ def _nan_equal(a: PoseErrorResult, b: PoseErrorResult) -> bool:
     return fa.keys() == fb.keys() and all(
         fa[k] == fb[k] or (math.isnan(fa[k]) and math.isnan(fb[k])) for k in fa
     )
+
+
+def test_flips_are_the_share_of_errors_of_150_degrees_or_more():
+    metric = PoseErrorMetric(CATEGORIES, topk=(1,))
+    metric.update(torch.tensor([10.0, 149.0, 150.0, 179.0]), torch.tensor([0, 0, 0, 0]))
+    result = metric.compute()
+    assert result.per_category["bottle"][1].flip_pct == 50.0
+    assert result.category_mean[1].flip_pct == 50.0  # the only non-empty category
