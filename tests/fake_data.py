@@ -60,10 +60,15 @@ class FakeEncoder:
         return torch.cat([pooled, pooled.mean(1, keepdim=True)], dim=1)
 
 
-def write_tiny_autoencoder(path: Path) -> Path:
-    """A randomly initialised 2-level diffusers AutoencoderKL (downsample 2), saved to ``path``."""
+def write_tiny_autoencoder(path: Path, seed: int | None = None) -> Path:
+    """A randomly initialised 2-level diffusers AutoencoderKL (downsample 2), saved to ``path``
+    (its own ``seed`` when given, without touching the global RNG)."""
     from diffusers import AutoencoderKL
 
+    if seed is not None:
+        with torch.random.fork_rng():
+            torch.manual_seed(seed)
+            return write_tiny_autoencoder(path)
     AutoencoderKL(
         block_out_channels=(8, 16),
         down_block_types=("DownEncoderBlock2D",) * 2,

@@ -110,8 +110,16 @@ class Checkpoint:
             raise CheckpointError(
                 f"checkpoint {self.path}: its hyperparameters do not build a {cls.__name__} ({e})"
             ) from e
+        state = dict(self.state_dict)
+        if hasattr(model, "encoder") and "nope_pl_encoder" in self.extra:
+            from nope_pl.lit.frozen import fill_encoder_weights
+
+            try:  # the encoder is referenced by fingerprint, not stored
+                fill_encoder_weights(model, {"state_dict": state, **self.extra})
+            except CheckpointError as e:
+                raise CheckpointError(f"{self.path}: {str(e).removeprefix('checkpoint: ')}") from e
         try:
-            model.load_state_dict(self.state_dict, strict=True)
+            model.load_state_dict(state, strict=True)
         except RuntimeError as e:
             first = str(e).strip().splitlines()[0]
             raise CheckpointError(

@@ -20,6 +20,7 @@ import torch
 from nope_pl.data.batch import PairBatch
 from nope_pl.geometry import camera_polar_deg
 from nope_pl.lit.callbacks import run_dir
+from nope_pl.lit.frozen import ReferencesFrozenEncoder
 from nope_pl.lit.resume import ResumableRngState
 from nope_pl.lit.schedule import total_training_steps, warmup_cosine_scheduler
 from nope_pl.models.elevation import ElevationConfig, ElevationHead, save_head
@@ -33,7 +34,7 @@ def elevation_deg(R_cam_obj: torch.Tensor) -> torch.Tensor:
     return 90.0 - camera_polar_deg(R_cam_obj)
 
 
-class ElevationModule(ResumableRngState, pl.LightningModule):
+class ElevationModule(ReferencesFrozenEncoder, ResumableRngState, pl.LightningModule):
     """Frozen encoder + :class:`ElevationHead`, trained with soft-label cross-entropy.
 
     Args:

@@ -17,6 +17,7 @@ import torch.nn.functional as F
 
 from nope_pl.data.batch import PairBatch
 from nope_pl.lit.base import PoseEstimatorModule, PosePrediction
+from nope_pl.lit.frozen import ReferencesFrozenEncoder
 from nope_pl.lit.schedule import total_training_steps, warmup_cosine_scheduler
 from nope_pl.models.encoder import FrozenEncoder
 from nope_pl.models.unet import PoseConditionedUNet, UNetConfig
@@ -33,7 +34,7 @@ TestSetting = Literal["benchmark", "reference_frame", "reference_frame_hint", "r
 _DTYPES = {"float32": None, "float16": torch.float16, "bfloat16": torch.bfloat16}
 
 
-class NopeModule(PoseEstimatorModule):
+class NopeModule(ReferencesFrozenEncoder, PoseEstimatorModule):
     """NOPE training and evaluation.
 
     Args:

@@ -105,8 +105,9 @@ def test_a_real_checkpoint_reads_weights_only(tiny_ckpt):
     assert ckpt.class_path == "nope_pl.lit.nope:NopeModule" and ckpt.image_size == 16
     model = ckpt.build()
     assert not model.training
-    for name, value in model.state_dict().items():
-        assert torch.equal(value, ckpt.state_dict[name]), name
+    weights = model.state_dict()
+    for name, value in ckpt.state_dict.items():  # every stored weight (the encoder: referenced)
+        assert torch.equal(weights[name], value), name
 
 
 def test_a_checkpoint_of_the_wrong_kind_is_one_line(tiny_ckpt, fake_dataset, tmp_path, capsys):
@@ -118,3 +119,17 @@ def test_a_checkpoint_of_the_wrong_kind_is_one_line(tiny_ckpt, fake_dataset, tmp
     assert rc == 2
     err = _one_line_error(capsys)
     assert "holds a NopeModule" in err and "PizzaModule" in err
+
+
+def test_checkpoints_reference_the_frozen_encoder_instead_of_storing_it(tiny_ckpt, tmp_path):
+    raw = torch.load(tiny_ckpt, weights_only=True)
+    assert not [k for k in raw["state_dict"] if k.startswith("encoder.")]
+    assert set(raw["nope_pl_encoder"]) == {"source", "fingerprint"}
+    model = read_checkpoint(tiny_ckpt).build()  # the encoder's weights come from its source
+    assert model.encoder.fingerprint == raw["nope_pl_encoder"]["fingerprint"]
+    # another encoder than the one it was trained with: refused, naming both
+    from fake_data import write_tiny_autoencoder
+
+    other = write_tiny_autoencoder(tmp_path / "other_ae", seed=123)
+    with pytest.raises(CheckpointError, match="fingerprint .* but the encoder given now"):
+        read_checkpoint(tiny_ckpt).build(encoder=str(other))
