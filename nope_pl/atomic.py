@@ -20,6 +20,7 @@ from typing import Any
 __all__ = [
     "atomic_directory",
     "atomic_path",
+    "atomic_savefig",
     "atomic_write_json",
     "atomic_write_bytes",
     "atomic_write_text",
@@ -89,3 +90,11 @@ def atomic_write_json(path: str | Path, data: Any, indent: int | None = 2, **kwa
     import json
 
     atomic_write_text(path, json.dumps(data, indent=indent, allow_nan=False, **kwargs) + "\n")
+
+
+def atomic_savefig(fig, path: str | Path, **savefig_kwargs: Any) -> Path:
+    """``fig.savefig(path, ...)`` atomically (the format comes from the suffix, as usual)."""
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, **savefig_kwargs)
+    return path

@@ -8,7 +8,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from torch import Tensor
 
-from nope_pl.atomic import atomic_path
+from nope_pl.atomic import atomic_savefig
 from nope_pl.inference.result import PoseResult
 from nope_pl.viz import plot_pose_distribution, save_pose_figure
 
@@ -89,6 +89,4 @@ def save_result_figure(
     if title:
         fig.suptitle(title, fontsize=12)
     fig.subplots_adjust(left=0.02, right=0.97, top=0.80 if title else 0.86, bottom=0.1)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=dpi)
-    return path
+    return atomic_savefig(fig, path, dpi=dpi)

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from nope_pl.atomic import atomic_path, atomic_write_text
+from nope_pl.atomic import atomic_write_json, atomic_write_text
 from nope_pl.inference.images import BBox, InputError, prepare_image, read_image
 
 __all__ = ["IMAGE_SUFFIXES", "Frame", "SequenceResult", "iter_frames", "track", "write_sequence"]
@@ -158,7 +158,6 @@ def write_sequence(result: SequenceResult, out_dir: str | Path, ref_elevation: d
     summary = {"frames": len(result.records), "bank_s": round(result.bank_s, 3),
                "frames_s": round(result.frames_s, 3), "fps": round(result.fps, 2),
                "ref_elevation": ref_elevation}
-    with atomic_path(out / "sequence.json") as tmp:
-        tmp.write_text(json.dumps(summary, indent=2) + "\n")
+    atomic_write_json(out / "sequence.json", summary)
     plot_rotation_over_time(result.records, out / "rotation.png")
     return out

@@ -17,7 +17,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from torch import Tensor
 
-from nope_pl.atomic import atomic_path
+from nope_pl.atomic import atomic_savefig
 from nope_pl.inference.cad import render_at_rotation
 from nope_pl.inference.images import DEFAULT_MARGIN, PreparedImage
 from nope_pl.metrics.functional import geodesic_error_deg
@@ -76,6 +76,4 @@ def save_visual_check(
     if title:
         fig.suptitle(title, fontsize=11)
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=dpi)
-    return path
+    return atomic_savefig(fig, path, dpi=dpi)

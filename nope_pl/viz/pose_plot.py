@@ -25,7 +25,7 @@ from matplotlib.figure import Figure
 from matplotlib.projections.polar import PolarAxes
 from mpl_toolkits.mplot3d import Axes3D
 
-from nope_pl.atomic import atomic_path
+from nope_pl.atomic import atomic_savefig
 
 __all__ = ["plot_pose_distribution", "save_pose_figure"]
 
@@ -357,6 +357,4 @@ def save_pose_figure(
     if title:
         fig.suptitle(title, fontsize=12)
     fig.subplots_adjust(left=0.02, right=0.97, top=0.80 if title else 0.86, bottom=0.1)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=dpi)
-    return path
+    return atomic_savefig(fig, path, dpi=dpi)

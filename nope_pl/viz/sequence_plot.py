@@ -9,7 +9,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from nope_pl.atomic import atomic_path  # noqa: E402
+from nope_pl.atomic import atomic_savefig  # noqa: E402
 
 __all__ = ["plot_rotation_over_time"]
 
@@ -33,8 +33,6 @@ def plot_rotation_over_time(records: list[dict], path: str | Path) -> Path:
     for ax in (ax_angle, ax_score):
         ax.grid(alpha=0.3)
     fig.tight_layout()
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110)
+    path = atomic_savefig(fig, path, dpi=110)
     plt.close(fig)
     return path

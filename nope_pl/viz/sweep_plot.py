@@ -9,7 +9,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from nope_pl.atomic import atomic_path
+from nope_pl.atomic import atomic_savefig
 
 __all__ = ["plot_occlusion_sweep"]
 
@@ -35,8 +35,6 @@ def plot_occlusion_sweep(result, path: str | Path, paper: dict | None = None) ->
         ax.grid(alpha=0.3)
     ax_acc.legend(fontsize=8)
     fig.tight_layout()
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=120)
+    path = atomic_savefig(fig, path, dpi=120)
     plt.close(fig)
     return path
