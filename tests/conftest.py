@@ -1,7 +1,9 @@
 """Fixtures shared by the whole suite: fake datasets and a tiny trained NOPE checkpoint."""
 
+import os
 import sys
 from pathlib import Path
+from unittest import mock
 
 import lightning.pytorch as pl
 import pytest
@@ -10,6 +12,18 @@ import torch
 sys.path.insert(0, str(Path(__file__).parent))
 
 from fake_data import tiny_unet_config, write_fake_dataset, write_tiny_autoencoder  # noqa: E402
+
+
+@pytest.fixture(autouse=True)
+def _isolated_environment():
+    """Every test gets back the process environment it started with.
+
+    Code under test may write to ``os.environ`` behind monkeypatch's back (Lightning's
+    ``SLURMEnvironment.main_address`` sets ``MASTER_ADDR``); a leaked ``MASTER_ADDR=node001``
+    made a later DDP test wait 30 minutes for a host that does not exist.
+    """
+    with mock.patch.dict(os.environ):
+        yield
 
 
 @pytest.fixture

@@ -2,9 +2,11 @@
 exactly once, and the figures equal the single-process ones."""
 
 import json
+from datetime import timedelta
 
 import lightning.pytorch as pl
 import pytest
+from lightning.pytorch.strategies import DDPStrategy
 from fake_data import tiny_unet_config, write_tiny_autoencoder
 
 from nope_pl.data.datamodule import PairDataModule
@@ -30,7 +32,7 @@ def test_two_process_test_equals_single_process(fake_dataset, tmp_path):
     dm = PairDataModule(root=str(fake_dataset), image_size=16, eval_batch_size=15, serve_images=False)
     single = _test(model, dm, tmp_path / "single", accelerator="cpu", devices=1)
     dm = PairDataModule(root=str(fake_dataset), image_size=16, eval_batch_size=15, serve_images=False)
-    ddp = _test(model, dm, tmp_path / "ddp", accelerator="cpu", devices=2, strategy="ddp_spawn")
+    ddp = _test(model, dm, tmp_path / "ddp", accelerator="cpu", devices=2, strategy=DDPStrategy(start_method="spawn", timeout=timedelta(seconds=120)))
     for split in ("novel_instances", "unseen"):
         assert ddp[split]["overall"]["top1"]["count"] == 50  # every pair once, none padded
         assert set(ddp[split]) == set(single[split])
