@@ -4,6 +4,7 @@
 # best.ckpt is chosen on the unseen categories, which must stay untouched by any choice).
 #   bash scripts/scaling/run_row.sh objects150            # configs/scaling/objects150.yaml
 #   bash scripts/scaling/run_row.sh quickstart            # the baseline row (no overlay)
+#   bash scripts/scaling/run_row.sh objects500+steps4x    # overlays composed left to right
 # Resumable: re-running the same command continues an interrupted fit (--ckpt_path last) and
 # skips a finished one. Figures land in docs/results/scaling/<name>_table1.{md,json}.
 set -euo pipefail
@@ -13,8 +14,15 @@ PY="${PY:-.venv/bin/python}"
 CONFIGS=(--config configs/quickstart.yaml)
 RUN_DIR=runs/quickstart/nope
 if [ "$NAME" != "quickstart" ]; then
-  CONFIGS+=(--config "configs/scaling/$NAME.yaml")
+  IFS=+ read -ra OVERLAYS <<< "$NAME"
+  for overlay in "${OVERLAYS[@]}"; do
+    CONFIGS+=(--config "configs/scaling/$overlay.yaml")
+  done
   RUN_DIR="runs/scaling/$NAME/nope"
+  if [ "${#OVERLAYS[@]}" -gt 1 ]; then  # a composed row logs into its own run folder
+    CONFIGS+=(--trainer.default_root_dir "runs/scaling/$NAME")
+    CONFIGS+=(--trainer.logger '[{class_path: lightning.pytorch.loggers.CSVLogger, init_args: {save_dir: runs/scaling/'"$NAME"', name: nope}}]')
+  fi
 fi
 OUT=docs/results/scaling
 mkdir -p "$OUT"
