@@ -77,7 +77,12 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--out", required=True, help="output folder")
 
     g = p.add_argument_group("model")
-    g.add_argument("--ckpt", help="NOPE checkpoint (python -m nope_pl fit)")
+    g.add_argument(
+        "--ckpt",
+        help="NOPE checkpoint (python -m nope_pl fit) or a shipped model's name: nope_general "
+        "(the default: trained for users on all categories) or nope_protocol (the Table 1 "
+        "model, trained on the paper's 13 training categories only)",
+    )
     g.add_argument(
         "--image-size",
         type=int,
@@ -367,7 +372,12 @@ class PoseRunner:
             self.estimator = self._cad_estimator(temperature or "auto")
         else:
             if not args.ckpt:
-                raise InputError("--ckpt is required (or --cad-mesh MESH for CAD templates)")
+                from nope_pl.inference.shipped import DEFAULT_MODEL, shipped_names
+
+                if DEFAULT_MODEL not in shipped_names():
+                    raise InputError(f"--ckpt is required: this installation has no default model "
+                                     f"{DEFAULT_MODEL!r} (or --cad-mesh MESH for CAD templates)")
+                args.ckpt = DEFAULT_MODEL
             from nope_pl.inference.nope import NopePoseEstimator
 
             self.estimator = NopePoseEstimator.from_checkpoint(
@@ -454,7 +464,7 @@ class PoseRunner:
             result = self.estimator.estimate(query, R_ref=R_ref, reference=ref)
         else:
             if ref is None:
-                raise InputError(f"{w}--ref is required with --ckpt (NOPE needs a reference)")
+                raise InputError(f"{w}--ref is required (NOPE needs a reference image)")
             bank = self._reference_bank(ref, pair, R_ref)
             result = self.estimator.match(bank, query)
         if R_query_true is not None and (result.frame == "absolute" or R_ref is not None):
@@ -694,7 +704,7 @@ def _run_sequence(args: argparse.Namespace, runner: PoseRunner, out: Path) -> in
     from nope_pl.inference.sequence import iter_frames, track, write_sequence
 
     if runner.cad or not args.ref:
-        raise InputError("--query-dir/--query-video need NOPE (--ckpt) and one --ref")
+        raise InputError("--query-dir/--query-video need NOPE (not --cad) and one --ref")
     pair = _single_pair(argparse.Namespace(**{**vars(args), "query": args.ref}), runner.record)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", InputWarning)

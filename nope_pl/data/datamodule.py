@@ -43,6 +43,7 @@ class RenderSpec:
     image_size: int = 64  # rendered resolution (px)
     seed: int = 0
     workers: int = 2
+    train_categories: str = "protocol"  # or "all" (nope_pl.render.render_dataset)
 
 
 def ensure_dataset(root: Path, splits: list[str], render: RenderSpec | None) -> None:
@@ -64,6 +65,7 @@ def ensure_dataset(root: Path, splits: list[str], render: RenderSpec | None) -> 
         image_size=render.image_size,
         seed=render.seed,
         workers=render.workers,
+        train_categories=render.train_categories,
     )
 
 
@@ -124,15 +126,24 @@ class PairDataModule(pl.LightningDataModule):
     def all_splits(self) -> list[str]:
         return list(dict.fromkeys([self.train_split, *self.eval_splits]))
 
+    def _needed_splits(self, stage: str | None = None) -> list[str]:
+        """The splits a run needs: ``test`` / ``validate`` / ``predict`` only the evaluation
+        splits (so testing a shipped model renders and encodes no training data)."""
+        if stage is None and self.trainer is not None and self.trainer.state.fn is not None:
+            stage = self.trainer.state.fn.value
+        if stage in ("test", "validate", "predict"):
+            return list(dict.fromkeys(self.eval_splits))
+        return self.all_splits
+
     def prepare_data(self) -> None:
-        ensure_dataset(self.root, self.all_splits, self.render)
+        ensure_dataset(self.root, self._needed_splits(), self.render)
 
     def setup(self, stage: str | None = None) -> None:
         if self.splits:
             return
         from nope_pl.data.validate import require_valid_split
 
-        for name in self.all_splits:
+        for name in self._needed_splits(stage):
             require_valid_split(self.root, name)  # every problem at once, before any work
             split = read_split(self.root, name)
             if name == self.train_split and self.max_train_objects is not None:

@@ -103,6 +103,7 @@ class Checkpoint:
         cls = self.module_class(expected)
         accepted = set(inspect.signature(cls.__init__).parameters) - {"self"}
         kwargs = {k: v for k, v in self.hyper_parameters.items() if k in accepted}
+        kwargs.pop("init_weights", None)  # where its training started: the weights are here
         kwargs.update(overrides)
         try:
             model = cls(**kwargs)
@@ -133,15 +134,22 @@ def read_checkpoint(path: str | Path, option: str = "checkpoint") -> Checkpoint:
     """Read a checkpoint file once, refusing anything but tensors and plain types.
 
     Args:
-        path: the ``.ckpt`` file.
+        path: the ``.ckpt`` file, or the name of a model shipped in the package
+            (``nope_protocol``, ``nope_general``: :mod:`nope_pl.inference.shipped`).
         option: how the caller names the file in messages (e.g. ``"--ckpt"``).
 
     Raises:
         CheckpointError: missing, unreadable, unsafe (needs code to load) or not a checkpoint.
     """
+    from nope_pl.inference.shipped import is_shipped, read_shipped, shipped_names
+
+    if is_shipped(path):
+        return read_shipped(str(path))
     path = Path(path)
     if not path.is_file():
-        raise CheckpointError(f"{option} {path}: checkpoint not found")
+        names = shipped_names()
+        hint = f" (shipped models: {', '.join(names)})" if names and "/" not in str(path) else ""
+        raise CheckpointError(f"{option} {path}: checkpoint not found{hint}")
     with path.open("rb") as f:
         magic = f.read(2)
     if magic not in (b"PK", b"\x80\x02"):  # torch.save's zip archive, or its legacy pickle

@@ -203,6 +203,39 @@ def _evaluation_hparams(class_path: str | None) -> tuple[str, ...]:
     return tuple(getattr(cls, "EVALUATION_HPARAMS", ()))
 
 
+def _with_shipped_model(argv: list[str]) -> list[str]:
+    """``--ckpt_path nope_protocol`` (a shipped model's name) -> its file in the user cache,
+    and, when no ``--config`` is given, the model's own evaluation config first.
+
+    Lightning needs a checkpoint file; :func:`nope_pl.inference.shipped.materialize` writes one
+    from the shipped float16 weights once. Only evaluation subcommands take a shipped name.
+    """
+    from nope_pl.inference import shipped
+
+    argv = list(argv)
+    for i, arg in enumerate(argv):
+        if arg == "--ckpt_path" and i + 1 < len(argv):
+            at, value = i + 1, argv[i + 1]
+        elif arg.startswith("--ckpt_path="):
+            at, value = i, arg.partition("=")[2]
+        else:
+            continue
+        if not shipped.is_shipped(value):
+            return argv
+        if argv and argv[0] == "fit":
+            raise CheckpointError(
+                f"--ckpt_path {value}: a shipped model holds no optimizer state to resume; to "
+                f"fine-tune it, start from its weights (model.init_args.init_weights {value})"
+            )
+        path = str(shipped.materialize(value))
+        argv[at] = path if at != i else f"--ckpt_path={path}"
+        has_config = any(a in ("--config", "-c") or a.startswith("--config=") for a in argv)
+        if not has_config and argv:
+            argv[1:1] = ["--config", str(shipped.eval_config(value))]
+        return argv
+    return argv
+
+
 def run_lightning_cli(argv: list[str]) -> int:
-    NopeLightningCLI(args=argv)
+    NopeLightningCLI(args=_with_shipped_model(argv))
     return 0

@@ -9,6 +9,7 @@ inherited from :class:`~nope_pl.lit.base.PoseEstimatorModule`.
 from __future__ import annotations
 
 import inspect
+import logging
 from dataclasses import asdict
 from typing import Literal
 
@@ -25,6 +26,8 @@ from nope_pl.retrieval import TEMPLATE_SETTINGS, TemplateSet, templates_for
 from nope_pl.retrieval.estimate import ReferenceBanks, build_reference_banks, match_pairs
 
 __all__ = ["TEST_SETTINGS", "NopeModule", "TestSetting"]
+
+log = logging.getLogger(__name__)
 
 #: what ``test`` can evaluate: the template settings, and the no-hint setting with the
 #: elevation estimated from the reference image
@@ -59,6 +62,9 @@ class NopeModule(ReferencesFrozenEncoder, PoseEstimatorModule):
         chunk_size: U-Net items per forward pass when predicting template latents.
         bank_dtype: precision of template prediction: float32, float16 or bfloat16.
         use_latent_cache: encode every dataset image once (cached on disk) instead of per step.
+        init_weights: start ``fit`` from this model's U-Net weights (a checkpoint file or a
+            shipped model's name, e.g. ``nope_protocol``) instead of a random initialisation;
+            its architecture must match ``unet``. Ignored when ``fit`` resumes a checkpoint.
     """
 
     #: options that ``test --ckpt_path`` takes from the config / command line, not the checkpoint
@@ -89,6 +95,7 @@ class NopeModule(ReferencesFrozenEncoder, PoseEstimatorModule):
         topk: tuple[int, ...] = (1, 3, 5),
         thresholds_deg: tuple[float, ...] = (15.0, 30.0),
         monitor_split: str = "unseen",
+        init_weights: str | None = None,
     ) -> None:
         super().__init__(topk=topk, thresholds_deg=thresholds_deg, monitor_split=monitor_split)
         unet = unet if unet is not None else UNetConfig()
@@ -120,6 +127,27 @@ class NopeModule(ReferencesFrozenEncoder, PoseEstimatorModule):
         self.temperature, self.chunk_size = temperature, chunk_size
         self.bank_dtype = _DTYPES[bank_dtype]
         self.use_latent_cache = use_latent_cache
+        self.init_weights = init_weights
+
+    def on_fit_start(self) -> None:
+        super().on_fit_start()
+        if self.init_weights is not None and self.trainer.global_step == 0:
+            self.load_unet_weights(self.init_weights)
+
+    def load_unet_weights(self, source: str) -> None:
+        """Copy the U-Net weights of a checkpoint / shipped model into this module's U-Net."""
+        from nope_pl.errors import CheckpointError
+        from nope_pl.inference.checkpoint import read_checkpoint
+
+        ckpt = read_checkpoint(source, "model.init_args.init_weights")
+        state = {k.removeprefix("unet."): v for k, v in ckpt.state_dict.items() if k.startswith("unet.")}
+        try:
+            self.unet.load_state_dict(state, strict=True)
+        except RuntimeError as e:
+            first = str(e).strip().splitlines()[0]
+            raise CheckpointError(f"model.init_args.init_weights {source}: its U-Net does not fit "
+                                  f"this model's unet config ({first})") from e
+        log.info("U-Net initialised from %s (step %s)", source, ckpt.global_step)
 
     # ------------------------------------------------------------------ data wiring
     def setup(self, stage: str) -> None:

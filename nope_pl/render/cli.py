@@ -86,6 +86,13 @@ def build_render_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--up-axis", choices=["x", "y", "z"], help="up axis of folder meshes")
     p.add_argument(
+        "--train-categories",
+        choices=["protocol", "all"],
+        help="train split: the paper's 13 training categories (protocol, default) or all 23 "
+        "(for a model meant for users; unseen-category training instances are disjoint from "
+        "the unseen split's)",
+    )
+    p.add_argument(
         "--supersample",
         type=int,
         metavar="K",

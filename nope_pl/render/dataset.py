@@ -130,6 +130,12 @@ def _split_categories(split: str, available: Iterable[str] | None = None) -> lis
     return [c for c in TRAIN_CATEGORIES if c in available]
 
 
+#: ``train_categories="all"``: instance ``i`` of an unseen category in ``train`` is drawn as
+#: instance ``i + GENERAL_TRAIN_OFFSET``, so a general model's training objects never repeat the
+#: first million ``unseen`` evaluation objects of the same seed.
+GENERAL_TRAIN_OFFSET = 1_000_000
+TRAIN_CATEGORY_CHOICES = ("protocol", "all")
+
 #: File sources: this share of a category's (shuffled) models is held out for novel_instances.
 NOVEL_HOLDOUT_FRACTION = 0.1
 
@@ -140,8 +146,13 @@ def plan_split(
     seed: int = 0,
     sources: Mapping[str, list[ObjectSource]] | None = None,
     categories: list[str] | None = None,
+    train_categories: str = "protocol",
 ) -> list[ObjectSpec]:
     """The objects of one split, in metadata order (instance-major, category-minor).
+
+    ``train_categories="all"`` (procedural only) trains on the unseen categories too, for a
+    model meant for users rather than for the paper's protocol: their training instances are
+    drawn from :data:`GENERAL_TRAIN_OFFSET` on, disjoint from the ``unseen`` split's objects.
 
     Procedural (``sources=None``): instance i of a category gets seed ``base + 2 i`` in
     ``train``/``unseen`` and ``base + 2 i + 1`` in ``novel_instances``, so held-out instances
@@ -149,18 +160,27 @@ def plan_split(
     ``seed``; the last :data:`NOVEL_HOLDOUT_FRACTION` of them are held out for
     ``novel_instances``, ``train`` draws from the others, ``unseen`` from all.
     """
+    if train_categories not in TRAIN_CATEGORY_CHOICES:
+        raise ValueError(f"train_categories must be one of {TRAIN_CATEGORY_CHOICES}, got {train_categories!r}")
+    general = split == "train" and train_categories == "all"
+    if general and sources is not None:
+        raise ValueError("train_categories='all' needs the procedural source (file sources would "
+                         "train on the unseen split's own models)")
     cats = _split_categories(split, None if sources is None else sources.keys())
+    if general:
+        cats = cats + list(UNSEEN_CATEGORIES)
     if categories is not None:
         cats = [c for c in cats if c in categories]
-    rows: list[tuple[int, int, str, str, dict, dict | None]] = []
+    rows: list[tuple[int, int, str, str, dict, dict | None, int]] = []
     for c_idx, name in enumerate(cats):
         if sources is None:
             base = _mix(seed, _category_code(name)) & ~1
             offset = 1 if split == "novel_instances" else 0
+            first = GENERAL_TRAIN_OFFSET if general and name in UNSEEN_CATEGORIES else 0
             for i in range(objects_per_category):
-                obj_seed = (base + 2 * i + offset) % (2**31)
+                obj_seed = (base + 2 * (first + i) + offset) % (2**31)
                 mesh_source = {"kind": "procedural", "category_name": name, "seed": obj_seed}
-                rows.append((i, c_idx, name, f"{name}_{obj_seed}", mesh_source, None))
+                rows.append((i, c_idx, name, f"{name}_{obj_seed}", mesh_source, None, first + i))
             continue
         pool = list(sources[name])
         order = np.random.default_rng(_mix(seed, _category_code(name))).permutation(len(pool))
@@ -180,7 +200,7 @@ def plan_split(
             )
         for i, src in enumerate(pool[:objects_per_category]):
             symmetry = src.symmetry.to_dict() if src.symmetry is not None else None
-            rows.append((i, c_idx, name, src.obj_id, src.mesh_source, symmetry))
+            rows.append((i, c_idx, name, src.obj_id, src.mesh_source, symmetry, i))
     rows.sort(key=lambda r: (r[0], r[1]))
     return [
         ObjectSpec(
@@ -189,10 +209,10 @@ def plan_split(
             category_name=name,
             obj_id=obj_id,
             mesh_source=mesh_source,
-            view_seed=_mix(seed, _SPLIT_CODES[split], _category_code(name), i, 7),
+            view_seed=_mix(seed, _SPLIT_CODES[split], _category_code(name), instance, 7),
             symmetry=symmetry,
         )
-        for k, (i, _, name, obj_id, mesh_source, symmetry) in enumerate(rows)
+        for k, (_, _, name, obj_id, mesh_source, symmetry, instance) in enumerate(rows)
     ]
 
 
@@ -322,9 +342,12 @@ def _manifest(
     source_root: str | None,
     supersample: int,
     categories: list[str] | None,
+    train_categories: str = "protocol",
 ) -> dict:
     """Settings that decide what a folder holds; a resumed run must match them."""
+    general = {"train_categories": train_categories} if train_categories != "protocol" else {}
     return {
+        **general,
         "generator_version": GENERATOR_VERSION,
         "image_size": image_size,
         "seed": seed,
@@ -409,6 +432,7 @@ def render_dataset(
     progress: bool = True,
     max_objects: int | None = None,
     shard: tuple[int, int] | None = None,
+    train_categories: str = "protocol",
 ) -> Path:
     """Render (or complete) the benchmark dataset under ``out_dir``; returns ``out_dir``.
 
@@ -432,6 +456,10 @@ def render_dataset(
             one dataset together without overlap. Each split's metadata is written by whichever
             job completes it; running once more without ``shard`` (a no-op when complete)
             indexes it too. The result is byte-identical to an unsharded render.
+        train_categories: ``protocol`` (the paper's 13 training categories) or ``all`` (the
+            unseen categories too, with instances disjoint from the ``unseen`` split's; for a
+            model meant for users, whose unseen-category figures then measure new instances
+            of seen categories).
 
     Calling it again on a complete dataset is a fast no-op; on an interrupted one it renders
     only the missing objects. Raises :class:`DatasetRenderError` if some objects failed.
@@ -448,9 +476,9 @@ def render_dataset(
     splits = [s for s in SPLITS if s in set(splits)]
     counts = _normalise_counts(objects_per_category, splits)
     root_str = None if source_root is None else str(Path(source_root).expanduser().resolve())
-    manifest = _manifest(image_size, seed, source, root_str, supersample, categories)
+    manifest = _manifest(image_size, seed, source, root_str, supersample, categories, train_categories)
     sources = _collect_sources(source, source_root, categories, up_axis)
-    plans = {s: plan_split(s, counts[s], seed, sources, categories) for s in splits}
+    plans = {s: plan_split(s, counts[s], seed, sources, categories, train_categories) for s in splits}
 
     if overwrite and out_dir.exists():
         for s in splits:

@@ -4,7 +4,7 @@
 # best.ckpt is chosen on the unseen categories, which must stay untouched by any choice).
 #   bash scripts/scaling/run_row.sh objects150            # configs/scaling/objects150.yaml
 #   bash scripts/scaling/run_row.sh quickstart            # the baseline row (no overlay)
-#   bash scripts/scaling/run_row.sh objects500+steps4x    # overlays composed left to right
+#   bash scripts/scaling/run_row.sh objects500+steps2x    # overlays composed left to right
 # Resumable: re-running the same command continues an interrupted fit (--ckpt_path last) and
 # skips a finished one. Figures land in docs/results/scaling/<name>_table1.{md,json}.
 set -euo pipefail

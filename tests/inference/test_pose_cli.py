@@ -166,7 +166,7 @@ def image_and_mask(tmp_path, mask_shape=(16, 16), mask_value=255):
         ("empty_mask", r"--query-mask .*mask\.png.*mask is empty"),
         ("mask_size", r"--query-mask .*mask\.png: mask size 8x8 does not match .* 16x16"),
         ("bbox_outside", r"--query-bbox \(4, 4, 40, 12\): outside the image"),
-        ("no_ckpt", r"--ckpt is required"),
+        ("no_ckpt_no_default", r"--ckpt is required: this installation has no default model"),
         ("missing_ckpt", r"--ckpt .*none\.ckpt: checkpoint not found"),
         ("pairs_and_ref", r"--pairs replaces --ref/--query"),
         ("missing_pairs", r"--pairs .*none\.csv: file not found"),
@@ -175,7 +175,7 @@ def image_and_mask(tmp_path, mask_shape=(16, 16), mask_value=255):
         ("bad_ref_pose", r"--ref-pose .*pose\.npy: the 3x3 block is not a rotation"),
     ],
 )
-def test_bad_inputs_give_clear_errors(tiny_ckpt, tmp_path, capsys, case, expected):
+def test_bad_inputs_give_clear_errors(tiny_ckpt, tmp_path, capsys, monkeypatch, case, expected):
     image, mask = image_and_mask(
         tmp_path, mask_shape=(8, 8) if case == "mask_size" else (16, 16),
         mask_value=0 if case == "empty_mask" else 255,
@@ -196,7 +196,10 @@ def test_bad_inputs_give_clear_errors(tiny_ckpt, tmp_path, capsys, case, expecte
         argv += ["--query-mask", mask]
     elif case == "bbox_outside":
         argv += ["--query-bbox", "4,4,40,12"]
-    elif case == "no_ckpt":
+    elif case == "no_ckpt_no_default":  # an installation without the shipped default model
+        from nope_pl.inference import shipped
+
+        monkeypatch.setattr(shipped, "MODELS_DIR", tmp_path / "no_models")
         argv = argv[2:]
     elif case == "missing_ckpt":
         argv[1] = str(tmp_path / "none.ckpt")

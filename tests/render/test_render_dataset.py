@@ -1,7 +1,6 @@
 """The dataset writer: layout and records, camera protocol, determinism, resume, failures."""
 
 import json
-import time
 from pathlib import Path
 
 import cv2
@@ -119,11 +118,10 @@ def test_held_out_instances_differ_and_meshes_can_be_rebuilt(dataset):
 
 
 @needs_gl
-def test_a_complete_dataset_is_a_fast_no_op(dataset):
+def test_a_complete_dataset_is_a_no_op(dataset):
+    """Nothing is rendered or rewritten (no timing asserted: machines vary)."""
     before = {p: p.stat().st_mtime_ns for p in dataset.rglob("*") if p.is_file()}
-    t0 = time.perf_counter()
     _render(dataset)
-    assert time.perf_counter() - t0 < 1.5
     assert {p: p.stat().st_mtime_ns for p in dataset.rglob("*") if p.is_file()} == before
 
 
@@ -212,3 +210,32 @@ def test_bad_shards_are_refused():
     for bad in ("2/2", "1", "a/b", "0/0"):
         with pytest.raises(SystemExit):
             build_render_parser().parse_args(["--shard", bad])
+
+
+def test_training_on_all_categories_never_repeats_an_unseen_evaluation_object():
+    """``train_categories="all"`` (a model for users): the unseen categories join ``train``
+    with instances disjoint from the ``unseen`` split's; the protocol categories' training
+    objects and the evaluation splits are those of the protocol render."""
+    from nope_pl.render import TRAIN_CATEGORIES, UNSEEN_CATEGORIES
+
+    general = plan_split("train", 4, seed=0, train_categories="all")
+    protocol = plan_split("train", 4, seed=0)
+    unseen = plan_split("unseen", 50, seed=0)
+    assert {s.category_name for s in general} == set(TRAIN_CATEGORIES) | set(UNSEEN_CATEGORIES)
+    assert not {s.obj_id for s in general} & {s.obj_id for s in unseen}
+    assert not {s.view_seed for s in general} & {s.view_seed for s in unseen}
+    assert [s.obj_id for s in protocol] == [s.obj_id for s in general
+                                            if s.category_name in TRAIN_CATEGORIES]
+    with pytest.raises(ValueError, match="train_categories"):
+        plan_split("train", 1, seed=0, train_categories="everything")
+
+
+@needs_gl
+def test_the_manifest_records_a_general_render(tmp_path):
+    out = _render(tmp_path / "general", objects_per_category={"train": 1}, train_categories="all")
+    manifest = json.loads((out / "render_config.json").read_text())
+    assert manifest["train_categories"] == "all"
+    records = json.loads((out / "train" / METADATA_NAME).read_text())
+    assert "mug" in {r["category_name"] for r in records}  # an unseen category, in train
+    with pytest.raises(ValueError, match="other settings"):
+        _render(out, objects_per_category={"train": 1})  # a protocol render into it

@@ -1,0 +1,156 @@
+"""Models shipped in the package, loaded by name: float16 weights in safetensors (no code can
+run from them), read wherever a checkpoint is taken (``pose --ckpt NAME``, the Python API,
+``test --ckpt_path NAME``), and usable as a fine-tuning start (``init_weights``)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+import torch
+from fake_data import tiny_unet_config
+
+from nope_pl.errors import CheckpointError
+from nope_pl.inference import shipped
+from nope_pl.inference.checkpoint import read_checkpoint
+from nope_pl.lit.nope import NopeModule
+
+TINY_EVAL = """\
+trainer:
+  accelerator: cpu
+  devices: 1
+  default_root_dir: {out}
+  logger: false
+  enable_progress_bar: false
+  callbacks:
+    - class_path: nope_pl.lit.callbacks.ResultsWriter
+model:
+  class_path: nope_pl.lit.nope.NopeModule
+  init_args: {{test_template_level: 0, test_settings: [benchmark]}}
+data:
+  class_path: nope_pl.data.datamodule.PairDataModule
+  init_args: {{root: {root}, image_size: 16, eval_batch_size: 25, serve_images: false}}
+"""
+
+
+@pytest.fixture
+def shipped_tiny(tiny_ckpt, tiny_dataset, tmp_path, monkeypatch):
+    """The tiny checkpoint shipped as ``tiny_model`` in a temporary models folder."""
+    monkeypatch.setattr(shipped, "MODELS_DIR", tmp_path / "models")
+    monkeypatch.setenv("NOPE_PL_CACHE", str(tmp_path / "cache"))
+    eval_yaml = TINY_EVAL.format(out=tmp_path / "eval_run", root=tiny_dataset)
+    shipped.export_shipped_model(tiny_ckpt, "tiny_model", {"command": "test fixture"}, eval_yaml,
+                                 figures={"note": "meaningless"})
+    return "tiny_model"
+
+
+def test_a_shipped_model_is_float16_safetensors_with_its_metadata(shipped_tiny):
+    from safetensors.torch import load_file
+
+    folder = shipped.shipped_dir(shipped_tiny)
+    weights = load_file(str(folder / "weights.safetensors"))
+    assert weights and all(v.dtype == torch.float16 for v in weights.values())
+    assert not any(k.startswith("encoder.") for k in weights)  # referenced, not stored
+    meta = json.loads((folder / "model.json").read_text())
+    assert meta["nope_pl_encoder"]["fingerprint"] and meta["recipe"]["command"] == "test fixture"
+    assert shipped.shipped_names() == [shipped_tiny] and shipped.is_shipped(shipped_tiny)
+
+
+def test_read_by_name_gives_the_float16_rounded_model(shipped_tiny, tiny_ckpt):
+    original = read_checkpoint(tiny_ckpt).build(NopeModule)
+    by_name = read_checkpoint(shipped_tiny).build(NopeModule)
+    for key, value in original.unet.state_dict().items():
+        assert torch.equal(by_name.unet.state_dict()[key], value.half().float()), key
+    ref = torch.randn(2, 4, 8, 8)
+    R = torch.eye(3).expand(2, 3, 3)
+    with torch.no_grad():
+        a, b = original.unet(ref, R), by_name.unet(ref, R)
+    assert torch.allclose(a, b, atol=5e-2)  # float16 rounding only
+
+
+def test_an_unknown_name_lists_the_shipped_models(shipped_tiny):
+    with pytest.raises(CheckpointError, match="tiny_model"):
+        read_checkpoint("no_such_model", "--ckpt")
+
+
+def test_materialize_writes_one_lightning_file_once(shipped_tiny):
+    path = shipped.materialize(shipped_tiny)
+    mtime = path.stat().st_mtime_ns
+    assert shipped.materialize(shipped_tiny) == path and path.stat().st_mtime_ns == mtime
+    again = read_checkpoint(path)
+    by_name = read_checkpoint(shipped_tiny)
+    assert again.class_path == by_name.class_path
+    assert all(torch.equal(again.state_dict[k], v) for k, v in by_name.state_dict.items())
+
+
+def test_cli_test_takes_a_shipped_name_and_its_own_config(shipped_tiny, tmp_path):
+    from nope_pl.lit.cli import run_lightning_cli
+
+    run_lightning_cli(["test", "--ckpt_path", shipped_tiny])
+    results = json.loads((tmp_path / "eval_run" / "results.json").read_text())
+    assert results["settings"]["benchmark"]["unseen"]["overall"]["top1"]["count"] == 50
+
+
+def test_fit_refuses_to_resume_a_shipped_model(shipped_tiny):
+    from nope_pl.lit.cli import run_lightning_cli
+
+    with pytest.raises(CheckpointError, match="init_weights"):
+        run_lightning_cli(["fit", "--ckpt_path", shipped_tiny])
+
+
+def test_init_weights_starts_from_a_shipped_models_unet(shipped_tiny, tiny_ckpt):
+    model = NopeModule(unet=tiny_unet_config(), init_weights=shipped_tiny)
+    # the fake VAE of the fixture is not the embedded one: only the U-Net is copied
+    model.load_unet_weights(shipped_tiny)
+    by_name = read_checkpoint(shipped_tiny).build(NopeModule)
+    for key, value in by_name.unet.state_dict().items():
+        assert torch.equal(model.unet.state_dict()[key], value), key
+    other = NopeModule(unet={**tiny_unet_config().__dict__, "base_channels": 8})
+    with pytest.raises(CheckpointError, match="does not fit"):
+        other.load_unet_weights(shipped_tiny)
+
+
+def test_building_from_a_checkpoint_does_not_reread_init_weights(shipped_tiny, tmp_path):
+    ckpt = read_checkpoint(shipped_tiny)
+    hp = {**ckpt.hyper_parameters, "init_weights": str(tmp_path / "gone.ckpt")}
+    model = type(ckpt)(ckpt.path, ckpt.class_path, hp, ckpt.datamodule_hyper_parameters,
+                       ckpt.state_dict, extra=ckpt.extra).build(NopeModule)
+    assert model.init_weights is None
+
+
+# ------------------------------------------------------------------ the models in the package
+SHIPPED = [name for name in ("nope_protocol", "nope_general") if name in shipped.shipped_names()]
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_the_shipped_model_loads_by_name_offline(name):
+    folder = shipped.shipped_dir(name)
+    assert (folder / "weights.safetensors").stat().st_size <= shipped.MAX_BYTES
+    meta = json.loads((folder / "model.json").read_text())
+    assert meta["recipe"]["command"] and meta["figures"]["table1"]["unseen_top1_acc30"] > 0
+    model = read_checkpoint(name).build(NopeModule)
+    assert model.encoder.fingerprint == meta["nope_pl_encoder"]["fingerprint"]
+    assert (folder / "table1.md").is_file() and shipped.eval_config(name).is_file()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", SHIPPED)
+def test_the_shipped_model_reproduces_its_pinned_table1_subset(name, tmp_path):
+    """One unseen object per category (250 pairs, 337 templates), rendered here.
+
+    The counts of right answers must match the pinned ones; one pair per category may differ,
+    for a floating-point near-tie between two templates on another CPU's float32 kernels.
+    """
+    pinned = json.loads((shipped.shipped_dir(name) / "model.json").read_text())["figures"]["pinned_subset"]
+    got = shipped.pinned_subset_figures(name, tmp_path / "subset")
+    assert got["subset"] == pinned["subset"] and got["pairs"] == pinned["pairs"]
+    for category, correct in pinned["top1_correct30"].items():
+        assert abs(got["top1_correct30"][category] - correct) <= 1, category
+
+
+def test_pose_without_ckpt_uses_the_default_model_when_shipped():
+    from nope_pl.inference.shipped import DEFAULT_MODEL
+
+    assert DEFAULT_MODEL == "nope_general"
+    assert Path(shipped.MODELS_DIR).name == "models"
