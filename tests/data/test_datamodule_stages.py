@@ -5,8 +5,8 @@ import shutil
 
 import pytest
 
-from nope_pl.data.dataset import DatasetError
 from nope_pl.data.datamodule import PairDataModule
+from nope_pl.data.dataset import DatasetError
 
 
 def test_evaluation_stages_need_only_the_evaluation_splits(fake_dataset):

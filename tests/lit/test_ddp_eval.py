@@ -6,8 +6,8 @@ from datetime import timedelta
 
 import lightning.pytorch as pl
 import pytest
-from lightning.pytorch.strategies import DDPStrategy
 from fake_data import tiny_unet_config, write_tiny_autoencoder
+from lightning.pytorch.strategies import DDPStrategy
 
 from nope_pl.data.datamodule import PairDataModule
 from nope_pl.lit.callbacks import ResultsWriter
