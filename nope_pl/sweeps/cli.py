@@ -1,4 +1,10 @@
-"""``python -m nope_pl sweep occlusion --ckpt A.ckpt [--ckpt B.ckpt ...] --ratios ...``."""
+"""``python -m nope_pl sweep occlusion|degradation --ckpt A [--ckpt B ...] --out DIR``.
+
+``occlusion``: the paper's Table 2 (accuracy vs the share of the query covered).
+``degradation``: one row per real-photo degradation of the query (JPEG, exposure, blur, noise,
+resolution, framing, camera roll, mask fringe over clutter; :mod:`nope_pl.sweeps.degradation`).
+``--ckpt`` takes checkpoint files or shipped models' names (``nope_general``).
+"""
 
 from __future__ import annotations
 
@@ -25,23 +31,33 @@ def _parser() -> argparse.ArgumentParser:
     o.add_argument("--template-level", type=int, default=None, help="NOPE template level (default: the model's test level)")
     o.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
     o.add_argument("--out", required=True, help="output directory")
+
+    from nope_pl.sweeps.degradation import DEGRADATIONS
+
+    d = sub.add_parser("degradation", help="accuracy per real-photo degradation of the query")
+    d.add_argument("--ckpt", action="append", required=True,
+                   help="checkpoint or shipped model name (repeat for several models)")
+    d.add_argument("--name", action="append", default=None, help="display name per --ckpt")
+    d.add_argument("--degradations", nargs="+", default=list(DEGRADATIONS), choices=list(DEGRADATIONS),
+                   metavar="NAME", help=f"subset of: {', '.join(DEGRADATIONS)} (default: all)")
+    d.add_argument("--split", default="unseen", help="evaluation split (default: unseen)")
+    d.add_argument("--data-root", default=None, help="dataset root (default: the checkpoint's)")
+    d.add_argument("--seed", type=int, default=0, help="seed of the random degradations")
+    d.add_argument("--batch-size", type=int, default=125, help="pairs per batch (multiple of 25)")
+    d.add_argument("--template-level", type=int, default=None, help="NOPE template level (default: the model's test level)")
+    d.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
+    d.add_argument("--out", required=True, help="output directory")
     return p
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
-    from nope_pl.atomic import atomic_write_json, atomic_write_text
+def _load_models(args) -> tuple[dict, dict]:
+    """Every --ckpt read once (weights only), with its evaluation data serving pixels."""
     from nope_pl.inference.checkpoint import (
         eval_datamodule_for_checkpoint,
         load_pose_estimator,
         read_checkpoint,
     )
-    from nope_pl.reporting import table_to_csv, table_to_markdown
-    from nope_pl.sweeps.occlusion import PAPER_TABLE2, run_occlusion_sweep
-    from nope_pl.viz.sweep_plot import plot_occlusion_sweep
 
-    if any(not 0.0 <= r < 1.0 for r in args.ratios):
-        raise SystemExit(f"--ratios must lie in [0, 1), got {args.ratios}")
     if args.name is not None and len(args.name) != len(args.ckpt):
         raise SystemExit(f"--name given {len(args.name)} times for {len(args.ckpt)} --ckpt")
     models, datamodules = {}, {}
@@ -55,6 +71,63 @@ def main(argv: list[str] | None = None) -> int:
         datamodules[name] = eval_datamodule_for_checkpoint(
             model, ckpt, args.split, args.data_root, args.batch_size, args.device
         )
+    return models, datamodules
+
+
+def _degradation(args) -> int:
+    from nope_pl.atomic import atomic_write_json, atomic_write_text
+    from nope_pl.reporting import table_to_csv, table_to_markdown
+    from nope_pl.sweeps.degradation import DEGRADATIONS, evaluate_under_degradations
+    from nope_pl.viz.sweep_plot import plot_degradation_sweep
+
+    models, datamodules = _load_models(args)
+    results = {name: evaluate_under_degradations(model, datamodules[name], args.split,
+                                                 args.degradations, args.seed, args.device)
+               for name, model in models.items()}
+    header = ["degradation", "what it imitates"]
+    for name in models:
+        header += [f"{name} acc30", f"{name} median"]
+    rows = []
+    for deg in args.degradations:
+        row = [deg, DEGRADATIONS[deg][0]]
+        for name in models:
+            mean = results[name][deg].category_mean[1]
+            row += [mean.acc_pct[30.0], mean.median_deg]
+        rows.append(row)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_json(out / "degradation.json", {
+        "split": args.split, "seed": args.seed, "checkpoints": args.ckpt,
+        "models": {name: {deg: {"acc30": r.category_mean[1].acc_pct[30.0],
+                                "acc15": r.category_mean[1].acc_pct.get(15.0),
+                                "median_deg": r.category_mean[1].median_deg}
+                          for deg, r in by_deg.items()}
+                   for name, by_deg in results.items()},
+    })
+    atomic_write_text(out / "degradation.csv", table_to_csv(header, rows))
+    md = (f"## Degraded queries ({args.split}, top-1, mean over categories)\n\n"
+          f"Acc30 in %, median in degrees; references are clean.\n\n"
+          f"{table_to_markdown(header, rows)}\n")
+    atomic_write_text(out / "degradation.md", md)
+    plot_degradation_sweep({name: {deg: r.category_mean[1].acc_pct[30.0] for deg, r in by.items()}
+                            for name, by in results.items()}, out / "degradation.png")
+    print("\n" + md)
+    print(f"sweep written to {out}/degradation.json, degradation.csv, degradation.md, degradation.png")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    if args.sweep == "degradation":
+        return _degradation(args)
+    from nope_pl.atomic import atomic_write_json, atomic_write_text
+    from nope_pl.reporting import table_to_csv, table_to_markdown
+    from nope_pl.sweeps.occlusion import PAPER_TABLE2, run_occlusion_sweep
+    from nope_pl.viz.sweep_plot import plot_occlusion_sweep
+
+    if any(not 0.0 <= r < 1.0 for r in args.ratios):
+        raise SystemExit(f"--ratios must lie in [0, 1), got {args.ratios}")
+    models, datamodules = _load_models(args)
     result = run_occlusion_sweep(models, datamodules, args.split, args.ratios, args.seed, args.device)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

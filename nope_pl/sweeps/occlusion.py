@@ -14,10 +14,10 @@ from dataclasses import dataclass
 import torch
 
 from nope_pl.data.datamodule import PairDataModule
-from nope_pl.data.occlusion import GaussianNoiseOcclusion, occlusion_sample_ids
+from nope_pl.data.occlusion import GaussianNoiseOcclusion
 from nope_pl.lit.base import PoseEstimatorModule
-from nope_pl.metrics import PoseErrorMetric, PoseErrorResult
-from nope_pl.progress import progress_iter
+from nope_pl.metrics import PoseErrorResult
+from nope_pl.sweeps.perturb import evaluate_query_variants
 
 __all__ = ["PAPER_TABLE2", "SweepResult", "run_occlusion_sweep"]
 
@@ -66,7 +66,6 @@ class SweepResult:
         }
 
 
-@torch.inference_mode()
 def evaluate_under_occlusion(
     model: PoseEstimatorModule,
     datamodule: PairDataModule,
@@ -76,23 +75,18 @@ def evaluate_under_occlusion(
     device: str | torch.device = "cpu",
 ) -> dict[float, PoseErrorResult]:
     """Top-1 errors of ``model`` on ``split`` for every occlusion ratio."""
-    model = model.to(device).eval()
-    categories = datamodule.split_categories(split)
-    metrics = {r: PoseErrorMetric(categories, topk=(1,), thresholds_deg=(15.0, 30.0)) for r in ratios}
-    occluders = {r: GaussianNoiseOcclusion(ratio=r, seed=seed) for r in ratios}
-    lookup = torch.tensor([categories.index(c) if c in categories else -1 for c in datamodule.category_names])
-    setting = model.eval_settings("test")[0]
-    loader = datamodule.test_dataloader()[datamodule.eval_splits.index(split)]
-    for batch in progress_iter(loader, desc=f"occlusion sweep {type(model).__name__}", unit="batch"):
-        batch = batch.to(device)
-        ids = occlusion_sample_ids(batch.object_idx, batch.view_idx[:, 1])
-        for r in ratios:
-            occluded = occluders[r](batch.query_image, batch.query_mask, ids)
-            variant = dataclasses.replace(batch, query_image=occluded, query_latent=None)
-            prediction = model.predict_topk(variant, 1, setting)
-            errors = model.errors_deg(variant, prediction)
-            metrics[r].update(errors[:, :1].cpu(), lookup[batch.category_idx.cpu()])
-    return {r: m.compute() for r, m in metrics.items()}
+
+    def occluded(ratio: float):
+        occluder = GaussianNoiseOcclusion(ratio=ratio, seed=seed)
+
+        def variant(batch, ids):
+            image = occluder(batch.query_image, batch.query_mask, ids)
+            return dataclasses.replace(batch, query_image=image, query_latent=None)
+
+        return variant
+
+    return evaluate_query_variants(model, datamodule, split, {r: occluded(r) for r in ratios},
+                                   device, desc="occlusion sweep")
 
 
 def run_occlusion_sweep(
