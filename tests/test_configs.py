@@ -15,8 +15,22 @@ from nope_pl.cli import main
 
 CONFIG_DIR = Path(__file__).parents[1] / "configs"
 _YAMLS = sorted(CONFIG_DIR.rglob("*.yaml"))
-ALL_CONFIGS = [p for p in _YAMLS if (yaml.safe_load(p.read_text()) or {}).get("model") is not None
-               and yaml.safe_load(p.read_text()).get("trainer") is not None]
+
+
+def _composed(path: Path) -> dict:
+    """The file's top-level entries over those of its `defaults:` presets (shallow)."""
+    data = yaml.safe_load(path.read_text()) or {}
+    merged: dict = {}
+    for preset in data.get("defaults") or []:
+        merged.update(_composed(path.parent / preset))
+    merged.update({k: v for k, v in data.items() if k != "defaults"})
+    return merged
+
+
+#: runnable configs: a model and a trainer (their own or from presets); presets alone are not
+ALL_CONFIGS = [p for p in _YAMLS if _composed(p).get("model") is not None
+               and _composed(p).get("trainer") is not None
+               and not p.read_text().startswith("# base: ")]
 #: experiment overlays: a `# base: configs/X.yaml` line names the config they are composed on
 #: (`fit --config BASE --config OVERLAY`); they state only what differs
 OVERLAYS = [p for p in _YAMLS if p.read_text().startswith("# base: ")]
@@ -27,7 +41,7 @@ def _base_of(overlay: Path) -> Path:
 
 
 def _is_prior(path: Path) -> bool:
-    return yaml.safe_load(path.read_text())["model"]["class_path"].endswith("PriorBaselineModule")
+    return _composed(path)["model"]["class_path"].endswith("PriorBaselineModule")
 
 
 CONFIGS = [p for p in ALL_CONFIGS if not _is_prior(p)]  # trainable: fit one batch
@@ -51,7 +65,7 @@ def _configs_to_run():
                          ids=lambda ps: "+".join(str(p.relative_to(p.parents[1])) for p in ps))
 def test_config_runs_one_batch(configs, fake_dataset, tmp_path):
     config = configs[0]
-    cfg = yaml.safe_load(config.read_text())
+    cfg = _composed(config)
     model_class = cfg["model"]["class_path"]
     overrides = [
         "--trainer.fast_dev_run=1", "--trainer.accelerator=cpu", "--trainer.devices=1",

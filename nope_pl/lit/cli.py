@@ -22,13 +22,13 @@ import importlib
 import logging
 import re
 from pathlib import Path
-from typing import Any
+from typing import Any, Optional
 
 from lightning.pytorch.cli import LightningCLI
 
-from nope_pl.errors import CheckpointError
+from nope_pl.errors import CheckpointError, NopeError
 
-__all__ = ["NopeLightningCLI", "resolve_last_checkpoint", "run_lightning_cli"]
+__all__ = ["NopeLightningCLI", "expand_config_defaults", "resolve_last_checkpoint", "run_lightning_cli"]
 
 log = logging.getLogger(__name__)
 
@@ -43,6 +43,13 @@ class NopeLightningCLI(LightningCLI):
         kwargs.setdefault("save_config_kwargs", {"overwrite": True})
         kwargs.setdefault("auto_configure_optimizers", False)
         super().__init__(*args, **kwargs)
+
+    def add_arguments_to_parser(self, parser) -> None:
+        parser.add_argument(
+            "--defaults", type=Optional[list[str]], default=None,
+            help="in a config file: the preset files it is composed on (paths relative to it), "
+            "applied before it in order (configs/trainer/, configs/data/, configs/model/)",
+        )
 
     def parse_arguments(self, parser, args) -> None:
         # LightningCLI warns whenever `args` is given while sys.argv has arguments too: always
@@ -236,6 +243,60 @@ def _with_shipped_model(argv: list[str]) -> list[str]:
     return argv
 
 
+def expand_config_defaults(argv: list[str]) -> list[str]:
+    """``--config F`` whose file lists ``defaults: [A, B]`` -> ``--config A --config B --config F``.
+
+    Presets compose the way lightning-hydra-template's do: an experiment file names the
+    trainer / data / model presets it builds on and states only what differs; later files
+    override earlier ones (lists, e.g. callbacks, are replaced whole). Paths are relative to
+    the file that names them; presets may have defaults of their own; a cycle is an error.
+    ``--defaults=null`` follows an expanded file, so the run's saved config.yaml is complete by
+    itself and names no presets.
+    """
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        arg = argv[i]
+        if arg in ("--config", "-c") and i + 1 < len(argv):
+            value, i = argv[i + 1], i + 2
+        elif arg.startswith("--config="):
+            value, i = arg.partition("=")[2], i + 1
+        else:
+            out.append(arg)
+            i += 1
+            continue
+        out += _config_chain(Path(value), ())
+    return out
+
+
+def _config_chain(path: Path, seen: tuple[Path, ...]) -> list[str]:
+    import yaml
+
+    if not path.is_file():
+        return ["--config", str(path)]  # jsonargparse names the missing file
+    key = path.resolve()
+    if key in seen:
+        chain = " -> ".join(str(p) for p in (*seen, key))
+        raise NopeError(f"--config {path}: its defaults form a cycle ({chain})")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError:
+        return ["--config", str(path)]  # jsonargparse reports the YAML error with the file
+    defaults = data.get("defaults") if isinstance(data, dict) else None
+    if not defaults:
+        return ["--config", str(path)]
+    if not isinstance(defaults, list) or not all(isinstance(d, str) for d in defaults):
+        raise NopeError(f"--config {path}: defaults must be a list of file paths")
+    out: list[str] = []
+    for name in defaults:
+        preset = path.parent / name
+        if not preset.is_file():
+            raise NopeError(f"--config {path}: defaults entry {name!r} not found "
+                                           f"(looked for {preset})")
+        out += _config_chain(preset, (*seen, key))
+    return [*out, "--config", str(path), "--defaults=null"]
+
+
 def run_lightning_cli(argv: list[str]) -> int:
-    NopeLightningCLI(args=_with_shipped_model(argv))
+    NopeLightningCLI(args=expand_config_defaults(_with_shipped_model(argv)))
     return 0
