@@ -22,7 +22,7 @@ import importlib
 import logging
 import re
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any
 
 from lightning.pytorch.cli import LightningCLI
 
@@ -46,7 +46,7 @@ class NopeLightningCLI(LightningCLI):
 
     def add_arguments_to_parser(self, parser) -> None:
         parser.add_argument(
-            "--defaults", type=Optional[list[str]], default=None,
+            "--defaults", type=list[str] | None, default=None,
             help="in a config file: the preset files it is composed on (paths relative to it), "
             "applied before it in order (configs/trainer/, configs/data/, configs/model/)",
         )
