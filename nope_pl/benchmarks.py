@@ -1,5 +1,8 @@
 """``python -m nope_pl benchmark``: speed figures printed side by side (never timed asserts).
 
+- (no subcommand) the one table of side-by-side ratios (:mod:`nope_pl.benchmark_table`):
+  batched vs per-template bank, neighbour search, bank memory, training throughput.
+
 - ``runtime``: the paper's runtime table — seconds to predict the template latents of one
   reference (337 templates) and for the neighbour search — for the CPU and paper U-Nets, in
   float32 and half precision, on this machine's device. Paper (V100): 1.01 s / 0.18 s.
@@ -95,6 +98,13 @@ def render(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    import sys
+
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0].startswith("-") and argv[0] not in ("-h", "--help"):
+        from nope_pl.benchmark_table import main as table_main
+
+        return table_main(argv)
     p = argparse.ArgumentParser(prog="python -m nope_pl benchmark", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="what", required=True)
