@@ -80,32 +80,33 @@ def _bank_rows(device: torch.device, quick: bool, repeats: int) -> list[dict]:
     gen = torch.Generator().manual_seed(0)
     R_ref = rotation_6d_to_matrix(torch.randn(1, 6, generator=gen))
     R_all = benchmark_templates(R_ref, level=2).R_templates[0]  # (337, 3, 3)
-    rows = []
-    for name in ("cpu", "paper"):
-        unet, fields = _unet(name, device)
-        shape = (fields["latent_channels"], fields["latent_size"], fields["latent_size"])
-        # the paper U-Net is ~180x the CPU one: on a CPU it runs on fewer templates
-        n = len(R_all) if name == "cpu" or device.type == "cuda" else (8 if quick else 32)
-        R = R_all[:n].to(device)
-        ref = torch.randn(1, *shape, generator=gen).to(device)
-        chunk = 337 if device.type == "cuda" or name == "cpu" else 8
+    return [_bank_row(name, R_all, gen, device, quick, repeats) for name in ("cpu", "paper")]
 
-        def batched():
-            for start in range(0, n, chunk):
-                stop = min(n, start + chunk)
-                unet(ref.expand(stop - start, *shape), R[start:stop])
 
-        def loop():
-            for i in range(n):
-                unet(ref, R[i : i + 1])
+def _bank_row(name: str, R_all, gen, device: torch.device, quick: bool, repeats: int) -> dict:
+    unet, fields = _unet(name, device)
+    shape = (fields["latent_channels"], fields["latent_size"], fields["latent_size"])
+    # the paper U-Net is ~180x the CPU one: on a CPU it runs on fewer templates
+    n = len(R_all) if name == "cpu" or device.type == "cuda" else (8 if quick else 32)
+    R = R_all[:n].to(device)
+    ref = torch.randn(1, *shape, generator=gen).to(device)
+    chunk = 337 if device.type == "cuda" or name == "cpu" else 8
 
-        reps = 1 if name == "paper" and device.type == "cpu" else repeats
-        t_batched = _median_s(batched, device, reps)
-        t_loop = _median_s(loop, device, reps)
-        note = f"{n} templates" + ("" if n == len(R_all) else f" of {len(R_all)} (paper U-Net on a CPU)")
-        rows.append(_row(f"template bank, unet_{name}", "batched", t_batched,
-                         "per-template loop (public NOPE code)", t_loop, "s", note))
-    return rows
+    def batched():
+        for start in range(0, n, chunk):
+            stop = min(n, start + chunk)
+            unet(ref.expand(stop - start, *shape), R[start:stop])
+
+    def loop():
+        for i in range(n):
+            unet(ref, R[i : i + 1])
+
+    reps = 1 if name == "paper" and device.type == "cpu" else repeats
+    t_batched = _median_s(batched, device, reps)
+    t_loop = _median_s(loop, device, reps)
+    note = f"{n} templates" + ("" if n == len(R_all) else f" of {len(R_all)} (paper U-Net on a CPU)")
+    return _row(f"template bank, unet_{name}", "batched", t_batched,
+                "per-template loop (public NOPE code)", t_loop, "s", note)
 
 
 @torch.inference_mode()
