@@ -8,7 +8,8 @@ its full pose (a dataset record) gives the benchmark templates themselves.
 
 Typical use::
 
-    est = NopePoseEstimator.from_checkpoint("best.ckpt")
+    est = NopePoseEstimator.from_checkpoint()             # the shipped nope_general
+    est = NopePoseEstimator.from_checkpoint("best.ckpt")  # or your own checkpoint
     ref = est.load("ref.png")                      # RGBA; or mask_path= / bbox=
     bank = est.reference_bank(ref)                 # the U-Net runs once per reference
     result = est.match(bank, est.load("query.png"))
@@ -95,7 +96,7 @@ class NopePoseEstimator:
     @classmethod
     def from_checkpoint(
         cls,
-        ckpt_path: str | Path,
+        ckpt_path: str | Path | None = None,
         image_size: int | None = None,
         device: str | torch.device = "cpu",
         encoder: str | None = None,
@@ -103,13 +104,18 @@ class NopePoseEstimator:
     ) -> NopePoseEstimator:
         """Load a ``NopeModule`` checkpoint; ``image_size`` defaults to the training one.
 
+        ``ckpt_path``: a checkpoint file or a shipped model's name (``nope_protocol``); None
+        is the shipped default, ``nope_general`` (no training needed).
+
         Args:
             encoder: override the encoder source stored in the checkpoint (e.g. ``"embedded"``
                 or a directory) when the original path no longer exists; the weights come from
                 the checkpoint either way.
         """
+        from nope_pl.inference.shipped import DEFAULT_MODEL
         from nope_pl.lit.nope import NopeModule
 
+        ckpt_path = DEFAULT_MODEL if ckpt_path is None else ckpt_path
         ckpt = read_checkpoint(ckpt_path, "--ckpt")  # weights only: no code runs from the file
         if image_size is None:
             image_size = ckpt.image_size
