@@ -1,0 +1,50 @@
+#!/usr/bin/env bash
+# The shipped models, from their recipes to the figures beside them (docs/results.md, "Shipped
+# models"). Each step is skipped when its output exists, so an interrupted run resumes.
+#   bash scripts/shipped/make_models.sh          # ~1.5 h on a 2-core CPU after the scaling row
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+PY="${PY:-.venv/bin/python}"
+ROW=objects500+steps2x
+PROTOCOL_CKPT="runs/scaling/$ROW/nope/version_0/checkpoints/last.ckpt"
+GENERAL_CKPT=runs/nope_general/nope/version_0/checkpoints/last.ckpt
+OUT=docs/results/shipped
+mkdir -p "$OUT"
+
+# 1. nope_protocol: the scaling study's largest row (500 objects / category, 4,800 steps),
+#    chosen before its test figures were known (the longest run on the most data); the last
+#    checkpoint, no selection on the unseen categories.
+[ -f "docs/results/scaling/${ROW}_table1.md" ] || bash scripts/scaling/run_row.sh "$ROW"
+if [ ! -f nope_pl/assets/models/nope_protocol/table1.md ]; then
+  "$PY" scripts/ship_model.py nope_protocol "$PROTOCOL_CKPT" \
+    --recipe "bash scripts/scaling/run_row.sh $ROW" \
+    --config configs/quickstart.yaml --config configs/scaling/objects500.yaml --config configs/scaling/steps2x.yaml \
+    --notes "The paper's protocol: trained on the 13 training categories only; its unseen figures are on categories it never saw."
+fi
+
+# 2. nope_general: nope_protocol fine-tuned on all 23 categories (configs/shipped/nope_general.yaml).
+[ -f "$GENERAL_CKPT" ] && [ -f runs/nope_general/nope/version_0/val_summary.md ] || \
+  "$PY" -m nope_pl fit --config configs/quickstart.yaml --config configs/shipped/nope_general.yaml --ckpt_path last
+if [ ! -f nope_pl/assets/models/nope_general/table1.md ]; then
+  "$PY" scripts/ship_model.py nope_general "$GENERAL_CKPT" \
+    --recipe "python -m nope_pl fit --config configs/quickstart.yaml --config configs/shipped/nope_general.yaml" \
+    --config configs/quickstart.yaml --config configs/shipped/nope_general.yaml \
+    --notes "For users: all 23 procedural categories; its 'unseen' figures are NEW INSTANCES of categories it trained on, not new categories."
+fi
+
+# 3. Real-photo degradations of the query, both shipped models, the same evaluation pairs.
+[ -f "$OUT/degradation/degradation.json" ] || "$PY" -m nope_pl sweep degradation \
+  --ckpt nope_protocol --name nope_protocol --ckpt nope_general --name nope_general \
+  --data-root data/quickstart --out "$OUT/degradation"
+
+# 4. Nothing known of the reference: elevation hint (true) vs estimated, both shipped models.
+for name in nope_protocol nope_general; do
+  [ -f "$OUT/${name}_settings.json" ] && continue
+  "$PY" -m nope_pl test --ckpt_path "$name" \
+    --model.init_args.test_settings '[reference_frame_hint, reference_frame_estimated]' \
+    --model.init_args.elevation_head protocol
+  run=$(ls -td "runs/shipped/$name/test"/version_* | head -1)
+  cp "$run/results.md" "$OUT/${name}_settings.md"
+  cp "$run/results.json" "$OUT/${name}_settings.json"
+done
+echo "shipped models and their figures: nope_pl/assets/models/, $OUT/"
