@@ -25,7 +25,12 @@ ROWS = {
     "quickstart": (40, 2400, "baseline"),
     "objects150": (150, 2400, "training objects 40 -> 150"),
     "objects500": (500, 2400, "training objects 40 -> 500"),
+    "objects500+steps2x": (500, 4800, "training objects 40 -> 500, steps x2"),
 }
+#: validations whose metrics.csv rows were lost (a second process started on the run by a
+#: script error reset the file at step 3,875), recovered from the run's best.ckpt callback
+#: state (ModelCheckpoint best_model_score at its global_step)
+RECOVERED_VAL = {"objects500+steps2x": {1600: 33.12}}
 
 
 def _mean(table: dict, split: str, k: str, what: str) -> float:
@@ -53,13 +58,18 @@ def main() -> None:
               f"{m['unseen_top5']:.1f} | {m['unseen_median']:.1f} | {m['novel_top1']:.1f} |")
 
     fig, ax = plt.subplots(figsize=(6, 4))
-    xs = [r[1] for r in rows]
+    same_steps = [r for r in rows if r[2] == 2400]
+    xs = [r[1] for r in same_steps]
     for key, label in (("unseen_top1", "unseen top-1"), ("unseen_top5", "unseen top-5"),
                        ("novel_top1", "novel instances top-1")):
-        ax.plot(xs, [r[4][key] for r in rows], marker="o", label=label)
+        line, = ax.plot(xs, [r[4][key] for r in same_steps], marker="o", label=label)
+        for r in rows:
+            if r[2] != 2400:  # the same data, longer: an open marker of the same colour
+                ax.plot([r[1]], [r[4][key]], marker="s", mfc="none", color=line.get_color(),
+                        label=f"{label}, {r[2]:,} steps")
     ax.axhline(59.8, ls="--", color="grey", label="paper unseen top-1 (59.8)")
     ax.set(xscale="log", xlabel="training objects per category (13 categories)",
-           ylabel="Acc30 (%), 337 templates", title="Acc30 vs training objects (2,400 steps)")
+           ylabel="Acc30 (%), 337 templates", title="Acc30 vs training objects (lines: 2,400 steps)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
@@ -72,7 +82,10 @@ def main() -> None:
             continue
         pts = [(int(r["step"]) + 1, float(r["val/acc30"])) for r in csv.DictReader(log.open())
                if r.get("val/acc30")]
-        ax.plot(*zip(*pts, strict=True), marker="o", label=f"{objects} objects/category")
+        pts = sorted(set(pts) | set(RECOVERED_VAL.get(name, {}).items()))
+        steps = ROWS[name][1]
+        ax.plot(*zip(*pts, strict=True), marker="o",
+                label=f"{objects} objects/category" + (f", {steps:,} steps" if steps != 2400 else ""))
     ax.set(xlabel="training step", ylabel="unseen top-1 Acc30 (%), 25 templates",
            title="validation Acc30 vs steps")
     ax.grid(alpha=0.3)
