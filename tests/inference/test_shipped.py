@@ -149,8 +149,20 @@ def test_the_shipped_model_reproduces_its_pinned_table1_subset(name, tmp_path):
         assert abs(got["top1_correct30"][category] - correct) <= 1, category
 
 
-def test_pose_without_ckpt_uses_the_default_model_when_shipped():
+@pytest.mark.skipif("nope_general" not in shipped.shipped_names(), reason="default model not shipped")
+def test_pose_without_ckpt_runs_the_default_model_offline(tiny_dataset, tmp_path):
+    """Two images, nothing else: the shipped nope_general, the elevation estimated."""
+    from nope_pl.cli import main
     from nope_pl.inference.shipped import DEFAULT_MODEL
 
     assert DEFAULT_MODEL == "nope_general"
-    assert Path(shipped.MODELS_DIR).name == "models"
+    images = tiny_dataset / "unseen" / "images" / "000000"
+    out = tmp_path / "out"
+    rc = main(["pose", "--ref", str(images / "000000_ref.png"), "--query", str(images / "000001_query.png"),
+               "--out", str(out), "--no-figure"])
+    assert rc == 0
+    record = json.loads((out / "pose.json").read_text())
+    assert record["checkpoint"] == "nope_general"
+    assert record["template_setting"] == "reference_frame_estimated"
+    assert record["ref_elevation"]["source"] == "estimated"
+    assert 0 <= record["ref_elevation"]["elevation_deg"] <= 90 and record["ref_elevation"]["std_deg"] > 0
