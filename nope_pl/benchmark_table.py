@@ -31,6 +31,8 @@ from pathlib import Path
 
 import torch
 
+from nope_pl.runtime import native_bf16_cpu
+
 __all__ = ["PAPER", "main", "run_table"]
 
 #: the paper's figures (one V100): neighbour search per query, bank memory
@@ -172,7 +174,7 @@ def _training_rows(device: torch.device, quick: bool, repeats: int) -> list[dict
                      higher_is_better=True))
     rows.append(_row("training pairs/s, CPU U-Net", "bf16 autocast", run(unet, bf16=True), "float32",
                      run(unet), "pairs/s", higher_is_better=True,
-                     note="native bf16 on this CPU" if _native_bf16() else "no native bf16 here"))
+                     note="native bf16 on this CPU" if native_bf16_cpu() else "no native bf16 here"))
     if quick:
         rows.append({"row": "training pairs/s, CPU U-Net", "a": "torch.compile", "a_value": None,
                      "b": "eager", "b_value": None, "unit": "pairs/s", "ratio": None,
@@ -188,14 +190,6 @@ def _training_rows(device: torch.device, quick: bool, repeats: int) -> list[dict
                          "b": "eager", "b_value": None, "unit": "pairs/s", "ratio": None,
                          "note": f"torch.compile failed here: {type(e).__name__}"})
     return rows
-
-
-def _native_bf16() -> bool:
-    try:
-        flags = Path("/proc/cpuinfo").read_text()
-    except OSError:
-        return False
-    return "avx512_bf16" in flags or "amx_bf16" in flags
 
 
 def run_table(device: str = "cpu", quick: bool = False) -> dict:

@@ -158,6 +158,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="reference-elevation estimator (default auto: the shipped head made for the "
         "model's encoder; none: full-sphere templates when nothing is known)",
     )
+    g.add_argument(
+        "--bank-dtype",
+        default="auto",
+        choices=["auto", "float32", "bfloat16", "float16"],
+        help="precision of the predicted templates (default auto: bfloat16 where the CPU or GPU "
+        "computes it natively, else float32; pose.json records which)",
+    )
     g.add_argument("--level", type=int, default=2, help="icosphere level of the templates")
     g.add_argument("--topk", type=int, default=5, help="candidates reported")
     g.add_argument(
@@ -386,6 +393,7 @@ class PoseRunner:
                 device=args.device,
                 encoder=args.encoder,
                 elevation_head=args.elevation_head,
+                bank_dtype=args.bank_dtype,
                 level=args.level,
                 k=args.topk,
                 temperature=temperature,
@@ -485,6 +493,7 @@ class PoseRunner:
                 for name, img in (("ref", ref), ("query", query))
             },
             **({"checkpoint": str(self.args.ckpt)} if self.args.ckpt else {}),
+            **({"bank_dtype": self.estimator.bank_dtype} if hasattr(self.estimator, "bank_dtype") else {}),
             **({"record": self.record.spec} if self.record is not None else {}),
         }
         out_dir.mkdir(parents=True, exist_ok=True)

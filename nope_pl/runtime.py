@@ -19,7 +19,7 @@ import ctypes.util
 import os
 import sys
 
-__all__ = ["tune_cpu_allocator"]
+__all__ = ["native_bf16_cpu", "preferred_bank_dtype", "tune_cpu_allocator"]
 
 _M_TRIM_THRESHOLD = -1
 _M_MMAP_THRESHOLD = -3
@@ -45,3 +45,31 @@ def tune_cpu_allocator() -> bool:
     ok = mallopt(_M_MMAP_THRESHOLD, _MMAP_THRESHOLD_BYTES) == 1
     ok = mallopt(_M_TRIM_THRESHOLD, _TRIM_THRESHOLD_BYTES) == 1 and ok
     return ok
+
+
+def native_bf16_cpu() -> bool:
+    """True when this CPU computes bfloat16 natively (AVX512_BF16 or AMX), from /proc/cpuinfo.
+
+    Measured (docs/results.md, "Runtime"): with native support the 337-template bank of the CPU
+    U-Net is about 2x faster in bfloat16; without it (AVX-512 alone) bfloat16 is about 2x
+    SLOWER (1.98 s against 0.93 s in float32).
+    """
+    try:
+        with open("/proc/cpuinfo") as f:
+            flags = f.read()
+    except OSError:
+        return False
+    return "avx512_bf16" in flags or "amx_bf16" in flags
+
+
+def preferred_bank_dtype(device) -> str:
+    """The template-bank precision to use by default on ``device``: ``bfloat16`` on a CPU with
+    native bfloat16 and on a GPU that supports it, ``float16`` on older GPUs, else ``float32``."""
+    import torch
+
+    device = torch.device(device)
+    if device.type == "cuda":
+        return "bfloat16" if torch.cuda.is_bf16_supported() else "float16"
+    if device.type == "cpu" and native_bf16_cpu():
+        return "bfloat16"
+    return "float32"

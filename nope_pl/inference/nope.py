@@ -39,6 +39,9 @@ from nope_pl.retrieval import (
 __all__ = ["NopePoseEstimator", "ReferenceBank"]
 
 
+_BANK_DTYPES = {"float32": None, "bfloat16": torch.bfloat16, "float16": torch.float16}
+
+
 @dataclass
 class ReferenceBank:
     """Template latents predicted from one reference image, with how they were placed."""
@@ -68,6 +71,9 @@ class NopePoseEstimator:
         elevation_head: estimates the reference elevation when nothing is known of it
             (:mod:`nope_pl.models.elevation`): ``"auto"`` (the shipped head made for the
             model's encoder, if there is one), a shipped head's name, a file, or None.
+        bank_dtype: precision of the template bank: ``"auto"`` (bfloat16 where the CPU or GPU
+            computes it natively, else float32: :func:`nope_pl.runtime.preferred_bank_dtype`),
+            ``"float32"``, ``"bfloat16"`` or ``"float16"``; :attr:`bank_dtype` says which is used.
     """
 
     def __init__(
@@ -80,8 +86,17 @@ class NopePoseEstimator:
         margin: float | None = DEFAULT_MARGIN,
         device: str | torch.device = "cpu",
         elevation_head: str | None = "auto",
+        bank_dtype: str = "auto",
     ) -> None:
+        from nope_pl.runtime import preferred_bank_dtype
+
         self.device = torch.device(device)
+        if bank_dtype == "auto":
+            bank_dtype = preferred_bank_dtype(self.device)
+        if bank_dtype not in _BANK_DTYPES:
+            raise InputError(f"--bank-dtype {bank_dtype!r}: expected auto, {', '.join(_BANK_DTYPES)}")
+        #: the template-bank precision in use (``float32``, ``bfloat16`` or ``float16``)
+        self.bank_dtype = bank_dtype
         self.model = model.to(self.device).eval()
         self.elevation_head, self.elevation_head_name = _load_elevation_head(
             elevation_head, model.encoder.fingerprint)
@@ -201,7 +216,7 @@ class NopePoseEstimator:
             templates.R_templates.to(self.device),
             templates.directions.to(self.device),
             chunk_size=getattr(self.model, "chunk_size", 1024),
-            dtype=getattr(self.model, "bank_dtype", None),
+            dtype=_BANK_DTYPES[self.bank_dtype],
         )
         return ReferenceBank(bank, templates.directions, setting, R_ref, source, reference, elevation)
 
