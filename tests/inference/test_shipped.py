@@ -5,7 +5,6 @@ run from them), read wherever a checkpoint is taken (``pose --ckpt NAME``, the P
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import pytest
 import torch
