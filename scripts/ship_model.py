@@ -88,11 +88,16 @@ def main() -> int:
     ap.add_argument("--config", action="append", default=[], help="its config files, in order")
     ap.add_argument("--notes", default="", help="what a user should know about it")
     ap.add_argument("--eval-root", default="data/quickstart")
+    ap.add_argument("--elevation-head", default=None,
+                    help="the shipped elevation head the model is paired with (pose uses it)")
     args = ap.parse_args()
 
     recipe = {"command": args.recipe, "configs": args.config, "notes": args.notes}
     eval_yaml = EVAL_YAML.format(name=args.name, root=args.eval_root)
-    out = shipped.export_shipped_model(args.checkpoint, args.name, recipe, eval_yaml)
+    out = shipped.export_shipped_model(args.checkpoint, args.name, recipe, eval_yaml,
+                                       hyper_parameter_overrides=(
+                                           {"elevation_head": args.elevation_head}
+                                           if args.elevation_head else None))
     print(f"exported {out} ({(out / 'weights.safetensors').stat().st_size / 1e6:.2f} MB)")
 
     py = sys.executable

@@ -69,8 +69,9 @@ class NopePoseEstimator:
         margin: crop margin (:func:`nope_pl.inference.images.square_crop_box`).
         device: where the model runs.
         elevation_head: estimates the reference elevation when nothing is known of it
-            (:mod:`nope_pl.models.elevation`): ``"auto"`` (the shipped head made for the
-            model's encoder, if there is one), a shipped head's name, a file, or None.
+            (:mod:`nope_pl.models.elevation`): ``"auto"`` (the head the model names, e.g. a
+            shipped model's pairing, else the shipped head made for the model's encoder, if
+            there is one), a shipped head's name, a file, or None.
         bank_dtype: precision of the template bank: ``"auto"`` (bfloat16 where the CPU or GPU
             computes it natively, else float32: :func:`nope_pl.runtime.preferred_bank_dtype`),
             ``"float32"``, ``"bfloat16"`` or ``"float16"``; :attr:`bank_dtype` says which is used.
@@ -98,6 +99,8 @@ class NopePoseEstimator:
         #: the template-bank precision in use (``float32``, ``bfloat16`` or ``float16``)
         self.bank_dtype = bank_dtype
         self.model = model.to(self.device).eval()
+        if elevation_head == "auto" and getattr(model, "elevation_head_source", None):
+            elevation_head = model.elevation_head_source  # the head the model is paired with
         self.elevation_head, self.elevation_head_name = _load_elevation_head(
             elevation_head, model.encoder.fingerprint)
         if self.elevation_head is not None:

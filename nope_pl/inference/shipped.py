@@ -150,6 +150,7 @@ def export_shipped_model(
     figures: dict[str, Any] | None = None,
     table1_md: str | None = None,
     out_dir: Path | None = None,
+    hyper_parameter_overrides: dict[str, Any] | None = None,
 ) -> Path:
     """Write a checkpoint as a shipped model folder (float16 weights + metadata).
 
@@ -161,6 +162,8 @@ def export_shipped_model(
         figures: measured figures to record in ``model.json`` (e.g. Table 1 means).
         table1_md: the Table 1 measured with the float16 weights, written as ``table1.md``.
         out_dir: where to write (default ``nope_pl/assets/models/<name>``).
+        hyper_parameter_overrides: stored hyperparameters to replace, e.g. the shipped
+            elevation head the model is paired with (``{"elevation_head": "general"}``).
     """
     from safetensors.torch import save_file
 
@@ -181,6 +184,7 @@ def export_shipped_model(
         raise CheckpointError(f"shipped model {name}: {size / 2**20:.1f} MiB of weights, over the "
                               f"{MAX_BYTES / 2**20:.0f} MiB a shipped model may have")
     hp = {k: (list(v) if isinstance(v, tuple) else v) for k, v in ckpt.hyper_parameters.items()}
+    hp.update(hyper_parameter_overrides or {})
     atomic_write_json(out / _META, {
         "name": name,
         CLASS_KEY: ckpt.class_path,

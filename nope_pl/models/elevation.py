@@ -37,7 +37,7 @@ __all__ = [
 ]
 
 #: heads shipped in nope_pl/assets/elevation/, by name (recipe configs in configs/elevation/)
-SHIPPED_HEADS = {"protocol": "nope_small_kl_protocol"}
+SHIPPED_HEADS = {"protocol": "nope_small_kl_protocol", "general": "nope_small_kl_general"}
 
 
 def resolve_head_path(name_or_path: str | Path) -> Path:

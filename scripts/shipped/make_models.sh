@@ -22,13 +22,21 @@ if [ ! -f nope_pl/assets/models/nope_protocol/table1.md ]; then
     --notes "The paper's protocol: trained on the 13 training categories only; its unseen figures are on categories it never saw."
 fi
 
-# 2. nope_general: nope_protocol fine-tuned on all 23 categories (configs/shipped/nope_general.yaml).
+# 2. nope_general: nope_protocol fine-tuned on all 23 categories (configs/shipped/nope_general.yaml),
+#    paired with the elevation head trained on all 23 categories too (configs/elevation/general.yaml).
+[ -f nope_pl/assets/elevation/nope_small_kl_general.safetensors ] || {
+  "$PY" -m nope_pl fit --config configs/elevation/protocol.yaml --config configs/elevation/general.yaml
+  run=$(ls -td runs/elevation_general/general/version_* | head -1)
+  cp "$run/elevation_head.safetensors" nope_pl/assets/elevation/nope_small_kl_general.safetensors
+  cp "$run/elevation_head.json" nope_pl/assets/elevation/nope_small_kl_general.json
+}
 [ -f "$GENERAL_CKPT" ] && [ -f runs/nope_general/nope/version_0/val_summary.md ] || \
   "$PY" -m nope_pl fit --config configs/quickstart.yaml --config configs/shipped/nope_general.yaml --ckpt_path last
 if [ ! -f nope_pl/assets/models/nope_general/table1.md ]; then
   "$PY" scripts/ship_model.py nope_general "$GENERAL_CKPT" \
     --recipe "python -m nope_pl fit --config configs/quickstart.yaml --config configs/shipped/nope_general.yaml" \
     --config configs/quickstart.yaml --config configs/shipped/nope_general.yaml \
+    --elevation-head general \
     --notes "For users: all 23 procedural categories; its 'unseen' figures are NEW INSTANCES of categories it trained on, not new categories."
 fi
 
@@ -38,11 +46,13 @@ fi
   --data-root data/quickstart --out "$OUT/degradation"
 
 # 4. Nothing known of the reference: elevation hint (true) vs estimated, both shipped models.
-for name in nope_protocol nope_general; do
+#    Each model with the head it is paired with (pose's default).
+for pair in nope_protocol:protocol nope_general:general; do
+  name=${pair%%:*} head=${pair##*:}
   [ -f "$OUT/${name}_settings.json" ] && continue
   "$PY" -m nope_pl test --ckpt_path "$name" \
     --model.init_args.test_settings '[reference_frame_hint, reference_frame_estimated]' \
-    --model.init_args.elevation_head protocol
+    --model.init_args.elevation_head "$head"
   run=$(ls -td "runs/shipped/$name/test"/version_* | head -1)
   cp "$run/results.md" "$OUT/${name}_settings.md"
   cp "$run/results.json" "$OUT/${name}_settings.json"

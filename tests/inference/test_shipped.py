@@ -164,5 +164,6 @@ def test_pose_without_ckpt_runs_the_default_model_offline(tiny_dataset, tmp_path
     assert record["checkpoint"] == "nope_general"
     assert record["template_setting"] == "reference_frame_estimated"
     assert record["ref_elevation"]["source"] == "estimated"
+    assert record["ref_elevation"]["head"] == "general"  # the head nope_general is paired with
     assert record["bank_dtype"] in ("float32", "bfloat16")
     assert 0 <= record["ref_elevation"]["elevation_deg"] <= 90 and record["ref_elevation"]["std_deg"] > 0

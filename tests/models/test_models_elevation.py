@@ -55,9 +55,12 @@ def test_the_shipped_head_is_for_the_embedded_encoder():
 
 
 @pytest.mark.slow
-def test_shipped_head_error_on_unseen_objects_is_bounded(tmp_path):
-    """Fresh renders (a dataset seed no shipped model was trained with) of unseen categories:
-    the mean absolute elevation error stays under a pinned bound (validation: 14.5 deg)."""
+@pytest.mark.parametrize(("name", "bound"), [("protocol", 20.0), ("general", 10.0)])
+def test_shipped_head_error_on_unseen_objects_is_bounded(tmp_path, name, bound):
+    """Fresh renders (a dataset seed no shipped model was trained with) of the unseen
+    categories: the mean absolute elevation error stays under a pinned bound (validation:
+    `protocol` 14.5 deg on categories it never saw; `general`, which trained on other
+    instances of these categories, 4.9 deg)."""
     from nope_pl.render import egl_available, render_dataset
 
     ok, why = egl_available()
@@ -73,10 +76,10 @@ def test_shipped_head_error_on_unseen_objects_is_bounded(tmp_path):
     images = torch.stack([rgba_to_tensors(load_rgba(view_image_path(split.root, r.idx, v)))[0]
                           for r in split.records for v in range(10)])
     truth = elevation_deg(split.T_cam_obj[:, :, :3, :3].reshape(-1, 3, 3).float())
-    head, _ = load_head("protocol")
+    head, _ = load_head(name)
     est = head.estimate(FrozenEncoder("embedded").encode(images))
     mae = float((est.elevation_deg - truth).abs().mean())
-    assert mae < 20.0, mae
+    assert mae < bound, mae
     assert float(est.std_deg.mean()) > 1.0  # an uncertainty, not a point mass
 
 
