@@ -24,8 +24,6 @@ import argparse
 import datetime
 import os
 import platform
-import statistics
-import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -40,30 +38,17 @@ PAPER = {"neighbour_search_s": 0.18, "bank_memory_mb": 22.4}
 ROOT = Path(__file__).parents[1]
 
 
-def _sync(device: torch.device) -> None:
-    if device.type == "cuda":
-        torch.cuda.synchronize(device)
-
-
 def _median_s(fn: Callable[[], object], device: torch.device, repeats: int, warmup: int = 1) -> float:
-    times = []
-    for i in range(warmup + repeats):
-        _sync(device)
-        t0 = time.perf_counter()
-        fn()
-        _sync(device)
-        if i >= warmup:
-            times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+    from nope_pl.retrieval.benchmark import _timed
+
+    return _timed(fn, device, repeats, warmup)
 
 
 def _unet(name: str, device: torch.device):
-    import yaml
+    from nope_pl.benchmarks import _unet_from_yaml
 
-    from nope_pl.models.unet import PoseConditionedUNet, UNetConfig
-
-    fields = yaml.safe_load((ROOT / "configs" / "model" / f"unet_{name}.yaml").read_text())
-    return PoseConditionedUNet(UNetConfig(**fields)).to(device).eval(), fields
+    unet, fields = _unet_from_yaml(ROOT / "configs" / "model" / f"unet_{name}.yaml")
+    return unet.to(device).eval(), fields
 
 
 def _row(name: str, a_label: str, a: float, b_label: str, b: float, unit: str, note: str = "",

@@ -16,37 +16,33 @@ import torch
 __all__ = ["main"]
 
 
+def _model_and_data_args(p: argparse.ArgumentParser, seed_help: str) -> None:
+    """The options every sweep shares: the models, the evaluation data, where to write."""
+    p.add_argument("--ckpt", action="append", required=True,
+                   help="checkpoint or shipped model name (repeat for several models)")
+    p.add_argument("--name", action="append", default=None, help="display name per --ckpt (default: class + file)")
+    p.add_argument("--split", default="unseen", help="evaluation split (default: unseen)")
+    p.add_argument("--data-root", default=None, help="dataset root (default: the checkpoint's)")
+    p.add_argument("--seed", type=int, default=0, help=seed_help)
+    p.add_argument("--batch-size", type=int, default=125, help="pairs per batch (multiple of 25)")
+    p.add_argument("--template-level", type=int, default=None, help="NOPE template level (default: the model's test level)")
+    p.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
+    p.add_argument("--out", required=True, help="output directory")
+
+
 def _parser() -> argparse.ArgumentParser:
+    from nope_pl.sweeps.degradation import DEGRADATIONS
+
     p = argparse.ArgumentParser(prog="python -m nope_pl sweep", description=__doc__)
     sub = p.add_subparsers(dest="sweep", required=True)
     o = sub.add_parser("occlusion", help="Table 2: accuracy vs Gaussian-noise occlusion of the query")
-    o.add_argument("--ckpt", action="append", required=True, help="checkpoint (repeat for several models)")
-    o.add_argument("--name", action="append", default=None, help="display name per --ckpt (default: class + file)")
+    _model_and_data_args(o, "occluder seed (same queries for every model)")
     o.add_argument("--ratios", type=float, nargs="+", default=[0.0, 0.05, 0.1, 0.15, 0.2, 0.25],
                    help="fractions of the object's bbox area covered (0..1)")
-    o.add_argument("--split", default="unseen", help="evaluation split (default: unseen)")
-    o.add_argument("--data-root", default=None, help="dataset root (default: the checkpoint's)")
-    o.add_argument("--seed", type=int, default=0, help="occluder seed (same queries for every model)")
-    o.add_argument("--batch-size", type=int, default=125, help="pairs per batch (multiple of 25)")
-    o.add_argument("--template-level", type=int, default=None, help="NOPE template level (default: the model's test level)")
-    o.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
-    o.add_argument("--out", required=True, help="output directory")
-
-    from nope_pl.sweeps.degradation import DEGRADATIONS
-
     d = sub.add_parser("degradation", help="accuracy per real-photo degradation of the query")
-    d.add_argument("--ckpt", action="append", required=True,
-                   help="checkpoint or shipped model name (repeat for several models)")
-    d.add_argument("--name", action="append", default=None, help="display name per --ckpt")
+    _model_and_data_args(d, "seed of the random degradations")
     d.add_argument("--degradations", nargs="+", default=list(DEGRADATIONS), choices=list(DEGRADATIONS),
                    metavar="NAME", help=f"subset of: {', '.join(DEGRADATIONS)} (default: all)")
-    d.add_argument("--split", default="unseen", help="evaluation split (default: unseen)")
-    d.add_argument("--data-root", default=None, help="dataset root (default: the checkpoint's)")
-    d.add_argument("--seed", type=int, default=0, help="seed of the random degradations")
-    d.add_argument("--batch-size", type=int, default=125, help="pairs per batch (multiple of 25)")
-    d.add_argument("--template-level", type=int, default=None, help="NOPE template level (default: the model's test level)")
-    d.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
-    d.add_argument("--out", required=True, help="output directory")
     return p
 
 
