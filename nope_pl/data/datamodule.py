@@ -28,7 +28,7 @@ from nope_pl.data.samplers import (
     ResumableShuffleSampler,
 )
 
-__all__ = ["RenderSpec", "PairDataModule", "ensure_dataset"]
+__all__ = ["HELD_OUT", "RenderSpec", "PairDataModule", "ensure_dataset"]
 
 log = logging.getLogger(__name__)
 
@@ -72,6 +72,10 @@ def ensure_dataset(root: Path, splits: list[str], render: RenderSpec | None) -> 
 #: which images of a training pair ``PairDataModule.augment`` changes
 AUGMENT_SIDES = ("both", "reference")
 
+#: the evaluation split of ``PairDataModule.hold_out_categories``: training-split objects of
+#: categories left out of training (not a folder on disk)
+HELD_OUT = "held_out"
+
 
 class PairDataModule(pl.LightningDataModule):
     """Training pairs from ``train_split``; evaluation sets per split in ``eval_splits``.
@@ -98,6 +102,12 @@ class PairDataModule(pl.LightningDataModule):
         extra_train_roots: more dataset roots whose ``train_split`` joins the training pairs
             (e.g. a render of real meshes: ``render --source folder --train-categories all``);
             they are not rendered on demand, and are not evaluated.
+        hold_out_categories: training categories left out of training (also from the extra
+            roots) and evaluated instead as the split ``held_out`` (appended to
+            ``eval_splits``): a development split for generalisation to NEW categories that
+            never touches the benchmark's unseen categories.
+        hold_out_objects: how many objects of each held-out category ``held_out`` evaluates
+            (the first ones of the train split; 5 x 5 pairs each).
     """
 
     def __init__(
@@ -116,6 +126,8 @@ class PairDataModule(pl.LightningDataModule):
         latent_cache_dir: str | None = None,
         max_train_objects: int | None = None,
         extra_train_roots: list[str] = [],  # noqa: B006 (jsonargparse)
+        hold_out_categories: list[str] = [],  # noqa: B006 (jsonargparse)
+        hold_out_objects: int = 50,
     ) -> None:
         super().__init__()
         # stored in checkpoints: `pose` reads the training image size from there
@@ -125,6 +137,15 @@ class PairDataModule(pl.LightningDataModule):
         self.image_size = image_size
         self.train_split = train_split
         self.eval_splits = list(eval_splits)
+        self.hold_out_categories = list(dict.fromkeys(hold_out_categories))
+        if self.hold_out_categories and HELD_OUT not in self.eval_splits:
+            self.eval_splits.append(HELD_OUT)
+        if HELD_OUT in self.eval_splits and not self.hold_out_categories:
+            raise ValueError(f"data.eval_splits names {HELD_OUT!r} but data.hold_out_categories "
+                             "is empty: say which training categories to hold out")
+        if hold_out_objects < 1:
+            raise ValueError(f"data.hold_out_objects {hold_out_objects}: at least 1")
+        self.hold_out_objects = int(hold_out_objects)
         self.batch_size = batch_size
         self.eval_batch_size = eval_batch_size
         self.num_workers = num_workers
@@ -153,9 +174,10 @@ class PairDataModule(pl.LightningDataModule):
         splits (so testing a shipped model renders and encodes no training data)."""
         if stage is None and self.trainer is not None and self.trainer.state.fn is not None:
             stage = self.trainer.state.fn.value
-        if stage in ("test", "validate", "predict"):
-            return list(dict.fromkeys(self.eval_splits))
-        return self.all_splits
+        names = (self.eval_splits if stage in ("test", "validate", "predict")
+                 else self.all_splits)
+        # the held-out objects are the train split's
+        return list(dict.fromkeys(self.train_split if n == HELD_OUT else n for n in names))
 
     def prepare_data(self) -> None:
         ensure_dataset(self.root, self._needed_splits(), self.render)
@@ -187,12 +209,45 @@ class PairDataModule(pl.LightningDataModule):
         for split in self.splits.values():
             names += split.category_names
         self.category_names = list(dict.fromkeys(names))
+        self._check_hold_out()
+
+    def _check_hold_out(self) -> None:
+        if not self.hold_out_categories:
+            return
+        train = self.splits[self.train_split]
+        unknown = [c for c in self.hold_out_categories if c not in train.category_names]
+        if unknown:
+            raise ValueError(f"data.hold_out_categories {unknown}: not categories of "
+                             f"{train.root} (it has {', '.join(train.category_names)})")
+        if not self._object_positions(self.train_split, held_out=False) and not any(
+                self._object_positions(key, held_out=False) for key, _ in self._extra_train_keys()):
+            raise ValueError(f"data.hold_out_categories {self.hold_out_categories}: every training "
+                             "category is held out, nothing is left to train on")
+
+    def _object_positions(self, key: str, held_out: bool) -> list[int]:
+        """Positions in split ``key`` of its objects inside (``held_out``) or outside the
+        held-out categories; inside, the first ``hold_out_objects`` of each."""
+        taken: dict[str, int] = {}
+        positions = []
+        for i, record in enumerate(self.splits[key].records):
+            inside = record.category_name in self.hold_out_categories
+            if inside != held_out:
+                continue
+            if held_out:
+                taken[record.category_name] = taken.get(record.category_name, 0) + 1
+                if taken[record.category_name] > self.hold_out_objects:
+                    continue
+            positions.append(i)
+        return positions
 
     def _extra_train_keys(self) -> list[tuple[str, Path]]:
         """(key in :attr:`splits`, root) of each extra training root."""
         return [(f"{self.train_split}@{root}", root) for root in self.extra_train_roots]
 
     def split_categories(self, split: str) -> list[str]:
+        if split == HELD_OUT:
+            return [c for c in self.splits[self.train_split].category_names
+                    if c in self.hold_out_categories]
         return self.splits[split].category_names
 
     def attach_latents(
@@ -219,22 +274,32 @@ class PairDataModule(pl.LightningDataModule):
                 )
 
     # ------------------------------------------------------------------ datasets and loaders
-    def _dataset(self, name: str, cls):
+    def _dataset(self, name: str, cls, objects: list[int] | None = None):
         return cls(
             self.splits[name],
             self.category_names,
             image_size=self.image_size,
             serve_images=self.serve_images or name not in self.latents,
             latents=self.latents.get(name),
+            objects=objects,
         )
 
+    def _train_part(self, key: str) -> TrainPairDataset:
+        objects = self._object_positions(key, held_out=False) if self.hold_out_categories else None
+        return self._dataset(key, TrainPairDataset, objects)
+
     def train_dataset(self) -> TrainPairDataset | ConcatDataset:
-        """The training pairs: the train split, then those of every extra training root."""
-        main = self._dataset(self.train_split, TrainPairDataset)
-        extra = [self._dataset(key, TrainPairDataset) for key, _ in self._extra_train_keys()]
-        return ConcatDataset([main, *extra]) if extra else main
+        """The training pairs: the train split, then those of every extra training root
+        (without the held-out categories' objects)."""
+        parts = [self._train_part(key) for key in
+                 [self.train_split, *(key for key, _ in self._extra_train_keys())]]
+        parts = [p for p in parts if len(p)] or parts[:1]
+        return ConcatDataset(parts) if len(parts) > 1 else parts[0]
 
     def eval_dataset(self, name: str) -> EvalPairDataset:
+        if name == HELD_OUT:
+            return self._dataset(self.train_split, EvalPairDataset,
+                                 self._object_positions(self.train_split, held_out=True))
         return self._dataset(name, EvalPairDataset)
 
     def train_dataloader(self) -> DataLoader:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -184,6 +185,7 @@ class _PairDataset(Dataset, ABC):
         image_size: int | None = None,
         serve_images: bool = True,
         latents: torch.Tensor | None = None,
+        objects: Sequence[int] | None = None,
     ) -> None:
         self.split = split
         self.category_names = list(category_names)
@@ -193,6 +195,9 @@ class _PairDataset(Dataset, ABC):
         self.image_size = image_size
         self.serve_images = serve_images
         self.latents = latents  # (O, 10, c, h, w) or None
+        # positions in the split of the objects whose pairs this dataset holds (default: all)
+        self.objects = (torch.arange(len(split)) if objects is None
+                        else torch.as_tensor(list(objects), dtype=torch.long))
         self._pairs = self._make_pairs()  # (P, 3) long: object, ref view, query view
 
     @abstractmethod
@@ -243,8 +248,8 @@ class TrainPairDataset(_PairDataset):
         v_a, v_b = torch.meshgrid(torch.arange(n_views), torch.arange(n_views), indexing="ij")
         keep = v_a != v_b
         views = torch.stack([v_a[keep], v_b[keep]], dim=1)  # (90, 2)
-        objects = torch.arange(len(self.split)).repeat_interleave(len(views))
-        return torch.cat([objects[:, None], views.repeat(len(self.split), 1)], dim=1)
+        objects = self.objects.repeat_interleave(len(views))
+        return torch.cat([objects[:, None], views.repeat(len(self.objects), 1)], dim=1)
 
 
 class EvalPairDataset(_PairDataset):
@@ -257,5 +262,5 @@ class EvalPairDataset(_PairDataset):
             indexing="ij",
         )
         views = torch.stack([v_ref.flatten(), v_query.flatten()], dim=1)  # (25, 2)
-        objects = torch.arange(len(self.split)).repeat_interleave(len(views))
-        return torch.cat([objects[:, None], views.repeat(len(self.split), 1)], dim=1)
+        objects = self.objects.repeat_interleave(len(views))
+        return torch.cat([objects[:, None], views.repeat(len(self.objects), 1)], dim=1)

@@ -6,6 +6,8 @@ axis) that `render` copies into every object's metadata.
     pip install pybullet==3.2.7            # not a dependency of the project (a 103 MB wheel)
     .venv/bin/python scripts/meshes/pybullet_folder.py --out data/meshes_pybullet
     .venv/bin/python -m nope_pl preview --source folder --source-root data/meshes_pybullet --out pybullet.png
+    # for the paper's protocol (13 training categories), leave out the benchmark's unseen ones:
+    .venv/bin/python scripts/meshes/pybullet_folder.py --out data/meshes_pybullet_nomug --exclude mug_pybullet
 
 Only whole objects are taken (no robot parts, no terrains, not the 1,000 procedural
 `random_urdfs`; `table/table.obj` is a plain box and is left out); the meshes are linked, not
@@ -36,6 +38,9 @@ OBJECTS = {
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--out", required=True, help="mesh folder to create (category folders inside)")
+    p.add_argument("--exclude", nargs="*", default=[], choices=sorted(OBJECTS), metavar="NAME",
+                   help="objects to leave out (e.g. mug_pybullet: a mug, one of the benchmark's "
+                        "unseen categories)")
     args = p.parse_args()
     try:
         import pybullet_data
@@ -47,6 +52,8 @@ def main() -> None:
     package = f"pybullet {version('pybullet')}"
     out = Path(args.out)
     for name, (rel, up_axis, symmetry) in OBJECTS.items():
+        if name in args.exclude:
+            continue
         src = data / rel
         if not src.is_file():
             print(f"skipped {name}: {src} not in this pybullet")
