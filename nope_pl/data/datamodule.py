@@ -96,7 +96,8 @@ class PairDataModule(pl.LightningDataModule):
             ``serve_images``; an augmented image's cached latent is dropped, so the model
             encodes the augmented pixels.
         augment_sides: ``both`` (reference and query images of a pair) or ``reference`` (the
-            query, whose latent is the U-Net's target, stays clean).
+            query, whose latent is the U-Net's target, stays clean; with cached latents its
+            pixels are then not read at all).
         latent_cache_dir: where encoded latents are kept (default ``<root>/.latents``).
         max_train_objects: keep only the first objects of the train split (debugging).
         extra_train_roots: more dataset roots whose ``train_split`` joins the training pairs
@@ -274,7 +275,7 @@ class PairDataModule(pl.LightningDataModule):
                 )
 
     # ------------------------------------------------------------------ datasets and loaders
-    def _dataset(self, name: str, cls, objects: list[int] | None = None):
+    def _dataset(self, name: str, cls, objects: list[int] | None = None, query_images: bool = True):
         return cls(
             self.splits[name],
             self.category_names,
@@ -282,11 +283,15 @@ class PairDataModule(pl.LightningDataModule):
             serve_images=self.serve_images or name not in self.latents,
             latents=self.latents.get(name),
             objects=objects,
+            query_images=query_images,
         )
 
     def _train_part(self, key: str) -> TrainPairDataset:
         objects = self._object_positions(key, held_out=False) if self.hold_out_categories else None
-        return self._dataset(key, TrainPairDataset, objects)
+        # references alone augmented: the query's cached latent is the target, its pixels unused
+        query_images = not (self.augment is not None and self.augment_sides == "reference"
+                            and key in self.latents)
+        return self._dataset(key, TrainPairDataset, objects, query_images)
 
     def train_dataset(self) -> TrainPairDataset | ConcatDataset:
         """The training pairs: the train split, then those of every extra training root

@@ -186,6 +186,7 @@ class _PairDataset(Dataset, ABC):
         serve_images: bool = True,
         latents: torch.Tensor | None = None,
         objects: Sequence[int] | None = None,
+        query_images: bool = True,
     ) -> None:
         self.split = split
         self.category_names = list(category_names)
@@ -194,6 +195,10 @@ class _PairDataset(Dataset, ABC):
             raise DatasetError(f"{split.root}: categories {sorted(unknown)} not in {category_names}")
         self.image_size = image_size
         self.serve_images = serve_images
+        # with served images, False reads the reference's only (the query's latent serves)
+        if not query_images and latents is None:
+            raise ValueError("query_images=False needs the query latents (latents=...)")
+        self.query_images = query_images
         self.latents = latents  # (O, 10, c, h, w) or None
         # positions in the split of the objects whose pairs this dataset holds (default: all)
         self.objects = (torch.arange(len(split)) if objects is None
@@ -219,7 +224,8 @@ class _PairDataset(Dataset, ABC):
         ref_image = ref_mask = query_image = query_mask = None
         if self.serve_images:
             ref_image, ref_mask = self._image(obj, v_ref)
-            query_image, query_mask = self._image(obj, v_query)
+            if self.query_images:
+                query_image, query_mask = self._image(obj, v_query)
         sym = record.symmetry
         return PairBatch(
             ref_image=ref_image,

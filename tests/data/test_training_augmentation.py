@@ -75,14 +75,17 @@ def _train_batch(dm: PairDataModule):
 def test_augment_sides(fake_dataset, sides):
     dm = PairDataModule(root=str(fake_dataset), image_size=16, augment=_Plus(), augment_sides=sides)
     batch = _train_batch(dm)
-    assert batch.ref_latent is not None and batch.query_image is not None
-    ref, query = batch.ref_image.clone(), batch.query_image.clone()
+    assert batch.ref_latent is not None and batch.query_latent is not None
+    # the query's pixels are read only when they are augmented (else its cached latent serves)
+    assert (batch.query_image is None) == (sides == "reference")
+    ref = batch.ref_image.clone()
+    query = None if batch.query_image is None else batch.query_image.clone()
     dm.trainer = _Trainer()
     out = dm.on_after_batch_transfer(batch, 0)
     torch.testing.assert_close(out.ref_image, (ref + 0.25).clamp(0, 1))
     assert out.ref_latent is None  # re-encoded from the augmented pixels
     if sides == "reference":
-        assert torch.equal(out.query_image, query) and out.query_latent is not None
+        assert out.query_image is None and out.query_latent is not None
     else:
         assert out.query_latent is None and not torch.equal(out.query_image, query)
 
