@@ -91,3 +91,22 @@ def test_the_elevation_head_reports_its_error_on_held_out_categories(three_categ
     trainer.fit(model, datamodule=dm)
     assert set(model.last_val_mae) == {"novel_instances", "unseen", HELD_OUT}
     assert "val/held_out/elevation_mae_deg" in trainer.callback_metrics
+
+
+def test_nope_validates_on_the_held_out_categories(three_categories, tmp_path):
+    from nope_pl.lit.nope import NopeModule
+    from tests.fake_data import tiny_unet_config, write_tiny_autoencoder
+
+    torch.manual_seed(0)
+    dm = PairDataModule(root=str(three_categories), image_size=16, batch_size=8,
+                        eval_batch_size=25, serve_images=False, hold_out_categories=["table"])
+    model = NopeModule(unet=tiny_unet_config(), encoder=str(write_tiny_autoencoder(tmp_path / "ae")),
+                       warmup_steps=1, test_template_level=0)
+    trainer = pl.Trainer(max_steps=2, logger=False, enable_progress_bar=False,
+                         enable_checkpointing=False, num_sanity_val_steps=0,
+                         val_check_interval=2, check_val_every_n_epoch=None,
+                         enable_model_summary=False)
+    trainer.fit(model, datamodule=dm)
+    assert "val/held_out/loss" in trainer.callback_metrics
+    per_split = model.last_val_results["benchmark"]
+    assert "held_out" in per_split, per_split.keys()
