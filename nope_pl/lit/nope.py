@@ -69,6 +69,8 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
             :func:`~nope_pl.retrieval.estimate.match_pairs_marginal`).
         elevation_head: the elevation estimator (:mod:`nope_pl.models.elevation`): a shipped
             head's name (``protocol``) or a file; needed by ``reference_frame_estimated``.
+        elevation_std_scale: ``reference_frame_marginal`` spreads its three hypotheses over
+            the head's standard deviation times this (1: as stated by the head).
         temperature: softmax temperature on mean squared latent distances (None: adaptive).
         chunk_size: U-Net items per forward pass when predicting template latents.
         bank_dtype: precision of template prediction: float32, float16 or bfloat16.
@@ -80,8 +82,8 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
 
     #: options that ``test --ckpt_path`` takes from the config / command line, not the checkpoint
     EVALUATION_HPARAMS = (
-        "val_template_level", "test_template_level", "test_settings", "elevation_head", "temperature",
-        "chunk_size", "bank_dtype", "topk", "thresholds_deg",
+        "val_template_level", "test_template_level", "test_settings", "elevation_head",
+        "elevation_std_scale", "temperature", "chunk_size", "bank_dtype", "topk", "thresholds_deg",
     )
 
     def __init__(
@@ -99,6 +101,7 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
         test_template_level: int = 2,
         test_settings: list[TestSetting] = ["benchmark", "reference_frame_hint", "reference_frame"],  # noqa: B006
         elevation_head: str | None = None,
+        elevation_std_scale: float = 1.0,
         temperature: float | None = None,
         chunk_size: int = 1024,
         bank_dtype: Literal["float32", "float16", "bfloat16"] = "float32",
@@ -135,6 +138,9 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
             raise ValueError(f"test_settings: {needs_head[0]} needs elevation_head "
                              "(a shipped head's name, e.g. 'protocol', or a file)")
         self.elevation_head_source = elevation_head
+        if not elevation_std_scale > 0:
+            raise ValueError(f"elevation_std_scale {elevation_std_scale}: must be positive")
+        self.elevation_std_scale = float(elevation_std_scale)
         self.__dict__["_elevation_head"] = None  # loaded on first use; not part of the weights
         self.temperature, self.chunk_size = temperature, chunk_size
         self.bank_dtype = _DTYPES[bank_dtype]
@@ -271,7 +277,8 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
             )
 
         if setting == "reference_frame_marginal":
-            elevations, log_weight = self.estimate_elevation(ref_latent).hypotheses()
+            elevations, log_weight = self.estimate_elevation(ref_latent).hypotheses(
+                self.elevation_std_scale)
             polar = ((90.0 - elevations) * 10).round() / 10  # (B, 3), 0.1 degree as above
             result = ([banks_of(templates_for("reference_frame_hint", level, polar_deg=polar[:, h].tolist(),
                                               batch_size=len(batch), dtype=batch.R_ref.dtype))

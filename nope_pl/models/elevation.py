@@ -69,19 +69,24 @@ class ElevationEstimate:
         """90 - elevation: the camera's polar angle from the object's up axis."""
         return 90.0 - self.elevation_deg
 
-    def hypotheses(self) -> tuple[Tensor, Tensor]:
+    def hypotheses(self, std_scale: float = 1.0) -> tuple[Tensor, Tensor]:
         """Three elevations that stand for the estimate's uncertainty, and their log weights.
 
         The 3-point Gauss-Hermite rule of a normal distribution with the estimate's mean and
         standard deviation: ``mean`` and ``mean -/+ sqrt(3) std`` with weights 2/3, 1/6, 1/6
         (exact for polynomials up to degree 5), clamped to the head's range [0, 90] degrees.
+        ``std_scale`` widens the stated standard deviation (a head is overconfident on
+        categories it never saw: scripts/elevation/category_cv.py measures by how much).
 
         Returns:
             elevation_deg (B, 3) (mean first), log_weight (3,).
         """
         offsets = torch.tensor([0.0, -3.0 ** 0.5, 3.0 ** 0.5], dtype=self.elevation_deg.dtype,
                                device=self.elevation_deg.device)
-        elevations = (self.elevation_deg[:, None] + offsets * self.std_deg[:, None]).clamp(0.0, 90.0)
+        if not std_scale > 0:
+            raise ValueError(f"std_scale {std_scale}: must be positive")
+        std = self.std_deg[:, None] * std_scale
+        elevations = (self.elevation_deg[:, None] + offsets * std).clamp(0.0, 90.0)
         weights = torch.tensor([2 / 3, 1 / 6, 1 / 6], dtype=elevations.dtype, device=elevations.device)
         return elevations, weights.log()
 

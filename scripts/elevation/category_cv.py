@@ -75,6 +75,42 @@ def run_fold(name: str, configs: list[str], k: int, held_out: list[str], py: str
         "held_out_mae_deg": val["val/held_out/elevation_mae_deg"],
         "held_out_within10_pct": val["val/held_out/elevation_within10_pct"],
         "novel_instances_mae_deg": val["val/novel_instances/elevation_mae_deg"],
+        **calibration(head.parent, held_out),
+    }
+
+
+def calibration(run: Path, held_out: list[str]) -> dict[str, float]:
+    """How far the fold head's stated uncertainty is from its error on the held-out categories:
+    the RMS of error / std, and the share of views whose true elevation lies inside the span
+    of ``pose``'s three marginal hypotheses (mean -/+ sqrt(3) std)."""
+    import torch
+    import yaml
+
+    from nope_pl.data.datamodule import HELD_OUT, PairDataModule
+    from nope_pl.lit.elevation import elevation_deg
+    from nope_pl.models.elevation import load_head
+    from nope_pl.models.encoder import FrozenEncoder
+
+    data = yaml.safe_load((run / "config.yaml").read_text())["data"]["init_args"]
+    dm = PairDataModule(root=str(ROOT / data["root"]), image_size=data.get("image_size", 64),
+                        serve_images=False, eval_splits=[], hold_out_categories=held_out)
+    dm.setup("validate")
+    encoder = FrozenEncoder("embedded")
+    dm.attach_latents(encoder)
+    dataset = dm.eval_dataset(HELD_OUT)
+    objects = dataset.objects
+    latents = dm.latents[dm.train_split][objects].flatten(0, 1).float()  # every view once
+    truth = elevation_deg(dm.splits[dm.train_split].T_cam_obj[objects][:, :, :3, :3]
+                          .reshape(-1, 3, 3).float())
+    head, _ = load_head(run / "elevation_head", encoder.fingerprint)
+    with torch.no_grad():
+        est = head.eval().estimate(latents)
+    err = est.elevation_deg - truth
+    z = err / est.std_deg.clamp_min(1e-3)
+    return {
+        "held_out_mean_std_deg": round(float(est.std_deg.mean()), 2),
+        "held_out_rms_error_over_std": round(float(z.pow(2).mean().sqrt()), 2),
+        "held_out_inside_hypotheses_pct": round(float(100 * (z.abs() <= 3 ** 0.5).float().mean()), 1),
     }
 
 
@@ -88,21 +124,23 @@ def main(argv: list[str] | None = None) -> int:
     a = parser.parse_args(argv)
     rows = [run_fold(a.name, a.config, k, cats, a.python) for k, cats in enumerate(folds(a.folds))]
     mean = {key: round(sum(r[key] for r in rows) / len(rows), 2)
-            for key in ("held_out_mae_deg", "held_out_within10_pct", "novel_instances_mae_deg")}
+            for key in ("held_out_mae_deg", "held_out_within10_pct", "novel_instances_mae_deg",
+                        "held_out_mean_std_deg", "held_out_rms_error_over_std",
+                        "held_out_inside_hypotheses_pct")}
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / f"{a.name}.json").write_text(json.dumps(
         {"recipe": a.name, "configs": a.config, "folds": rows, "mean": mean}, indent=2) + "\n")
     lines = [f"# Elevation head `{a.name}`: categories held out, {a.folds} folds", "",
              "configs: " + " + ".join(f"`{c}`" for c in a.config), "",
-             "| fold | held-out categories | held-out MAE (deg) | within 10 deg (%) | novel instances MAE |",
-             "|---|---|---|---|---|"]
-    for r in rows:
+             "| fold | held-out categories | held-out MAE (deg) | within 10 deg (%) | novel instances MAE "
+             "| held-out mean std (deg) | RMS error / std | truth inside the 3 hypotheses (%) |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in rows + [{"fold": "mean", "held_out_categories": [], **mean}]:
         lines.append(f"| {r['fold']} | {', '.join(r['held_out_categories'])} | "
                      f"{r['held_out_mae_deg']:.2f} | {r['held_out_within10_pct']:.1f} | "
-                     f"{r['novel_instances_mae_deg']:.2f} |")
-    lines.append(f"| mean | | **{mean['held_out_mae_deg']:.2f}** | {mean['held_out_within10_pct']:.1f} | "
-                 f"{mean['novel_instances_mae_deg']:.2f} |")
+                     f"{r['novel_instances_mae_deg']:.2f} | {r['held_out_mean_std_deg']:.1f} | "
+                     f"{r['held_out_rms_error_over_std']:.2f} | {r['held_out_inside_hypotheses_pct']:.1f} |")
     (out / f"{a.name}.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0

@@ -122,3 +122,14 @@ def _templates_of_pair(templates, b):  # noqa: N802 - the templates of pair b al
     from nope_pl.retrieval.bank import TemplateSet
 
     return TemplateSet(templates.R_templates[b : b + 1], templates.directions)
+
+
+def test_std_scale_widens_the_hypotheses_around_the_same_mean():
+    est = ElevationEstimate(elevation_deg=torch.tensor([40.0]), std_deg=torch.tensor([5.0]),
+                            prob=torch.zeros(1, 18))
+    wide, log_w = est.hypotheses(std_scale=2.5)
+    s3 = 3 ** 0.5
+    torch.testing.assert_close(wide[0], torch.tensor([40.0, 40 - 12.5 * s3, 40 + 12.5 * s3]))
+    torch.testing.assert_close(log_w, est.hypotheses()[1])  # the same weights
+    with pytest.raises(ValueError, match="std_scale 0"):
+        est.hypotheses(std_scale=0)
