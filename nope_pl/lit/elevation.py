@@ -127,7 +127,9 @@ class ExportElevationHead(pl.Callback):
         dm = trainer.datamodule
         info = {
             "trained_on": {"root": str(getattr(dm, "root", "")),
-                           "split": getattr(dm, "train_split", None)},
+                           "split": getattr(dm, "train_split", None),
+                           "extra_train_roots": [str(r) for r in getattr(dm, "extra_train_roots", [])],
+                           "hold_out_categories": list(getattr(dm, "hold_out_categories", []))},
             "global_step": trainer.global_step,
             "train_minutes": round((time.time() - self._start) / 60, 2),
             "val_elevation_mae_deg": {k: round(v, 2) for k, v in pl_module.last_val_mae.items()},

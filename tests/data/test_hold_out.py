@@ -76,7 +76,9 @@ def test_held_out_split_without_categories_is_an_error(three_categories):
 
 
 def test_the_elevation_head_reports_its_error_on_held_out_categories(three_categories, tmp_path):
-    from nope_pl.lit.elevation import ElevationModule
+    import json
+
+    from nope_pl.lit.elevation import ElevationModule, ExportElevationHead
     from tests.fake_data import write_tiny_autoencoder
 
     torch.manual_seed(0)
@@ -87,10 +89,13 @@ def test_the_elevation_head_reports_its_error_on_held_out_categories(three_categ
     trainer = pl.Trainer(max_steps=2, logger=False, enable_progress_bar=False,
                          enable_checkpointing=False, num_sanity_val_steps=0, limit_val_batches=1.0,
                          val_check_interval=2, check_val_every_n_epoch=None,
-                         enable_model_summary=False)
+                         enable_model_summary=False,
+                         callbacks=[ExportElevationHead(dirpath=str(tmp_path / "head"))])
     trainer.fit(model, datamodule=dm)
     assert set(model.last_val_mae) == {"novel_instances", "unseen", HELD_OUT}
     assert "val/held_out/elevation_mae_deg" in trainer.callback_metrics
+    meta = json.loads((tmp_path / "head" / "elevation_head.json").read_text())
+    assert meta["trained_on"]["hold_out_categories"] == ["chair"]  # what the head never saw
 
 
 def test_nope_validates_on_the_held_out_categories(three_categories, tmp_path):
