@@ -18,12 +18,13 @@ when its head exists, so an interrupted study resumes. Writes
 from __future__ import annotations
 
 import argparse
-import csv
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
 
+from nope_pl.lit.resume import read_metrics_history
 from nope_pl.render import TRAIN_CATEGORIES
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -35,14 +36,11 @@ def folds(n: int) -> list[list[str]]:
     return [cats[k::n] for k in range(n)]
 
 
-def last_val(metrics_csv: Path) -> dict[str, float]:
-    """The last logged value of every validation column of a CSVLogger file."""
+def last_val(version_dir: Path) -> dict[str, float]:
+    """The last logged value of every validation column of a run's ``metrics.csv``."""
     out: dict[str, float] = {}
-    with metrics_csv.open() as f:
-        for row in csv.DictReader(f):
-            for key, value in row.items():
-                if key.startswith("val/") and value not in ("", None):
-                    out[key] = float(value)
+    for row in read_metrics_history(version_dir, before_step=math.inf):
+        out.update({key: value for key, value in row.items() if key.startswith("val/")})
     return out
 
 
@@ -68,7 +66,7 @@ def run_fold(name: str, configs: list[str], k: int, held_out: list[str], py: str
         print(f"fold {k}: holding out {', '.join(held_out)}", flush=True)
         with (fold_dir / "fit.log").open("w") as log:
             subprocess.run(cmd, cwd=ROOT, stdout=log, stderr=subprocess.STDOUT, check=True)
-    val = last_val(head.parent / "metrics.csv")
+    val = last_val(head.parent)
     return {
         "fold": k,
         "held_out_categories": held_out,
