@@ -19,6 +19,7 @@ from nope_pl.atomic import atomic_path
 from nope_pl.errors import NopeError
 from nope_pl.inference.images import DEFAULT_MARGIN, InputError
 from nope_pl.inference.inputs import PAIR_COLUMNS, PairSpec, RecordViews, read_pairs
+from nope_pl.inference.nope import NOTHING_KNOWN_SETTING
 from nope_pl.inference.session import TEMPLATE_CHOICES, PoseOptions, PoseSession, option_names
 
 __all__ = ["FLAGS", "build_parser", "main", "options_from_args"]
@@ -136,9 +137,12 @@ def build_parser() -> argparse.ArgumentParser:
         default="auto",
         choices=TEMPLATE_CHOICES,
         help="NOPE template placement (auto: benchmark when the reference pose is known, "
-        "reference_frame_hint when --ref-elevation-deg is given, else the hint templates at the "
-        "elevation estimated from the reference image (reference_frame_estimated; pose.json "
-        "gives the estimate and its uncertainty), or reference_frame without an elevation head)",
+        "reference_frame_hint when --ref-elevation-deg is given, else the elevation estimated "
+        f"from the reference image ({NOTHING_KNOWN_SETTING}; pose.json gives the estimate and "
+        "its uncertainty), or reference_frame without an elevation head. With nothing known: "
+        "reference_frame_estimated places the hint templates at the estimate, "
+        "reference_frame_marginal at three elevations spanning its uncertainty, scored jointly "
+        "(about 3x the bank time))",
     )
     g.add_argument(
         "--elevation-head",

@@ -37,7 +37,15 @@ from nope_pl.retrieval import (
     templates_for,
 )
 
-__all__ = ["NopePoseEstimator", "ReferenceBank"]
+__all__ = ["ESTIMATED_SETTINGS", "NOTHING_KNOWN_SETTING", "NopePoseEstimator", "ReferenceBank"]
+
+#: the template settings that estimate the reference elevation from the reference image: the
+#: hint templates at the head's mean, or at three hypotheses spanning its uncertainty, scored
+#: jointly (:func:`nope_pl.retrieval.estimate.match_pairs_marginal`)
+ESTIMATED_SETTINGS = ("reference_frame_estimated", "reference_frame_marginal")
+#: what is done when nothing is known of the reference (docs/results.md, "Nothing known of the
+#: reference", gives the measurements and the rule that chose it)
+NOTHING_KNOWN_SETTING = "reference_frame_estimated"
 
 
 _BANK_DTYPES = {"float32": None, "bfloat16": torch.bfloat16, "float16": torch.float16}
@@ -49,13 +57,20 @@ class ReferenceBank:
 
     bank: TemplateBank  # B = 1; R_templates are candidate R_query_ref
     directions: Tensor  # (N, 3) template camera directions, object frame
-    template_setting: str  # benchmark | reference_frame | reference_frame_hint
+    #: benchmark | reference_frame | reference_frame_hint | reference_frame_estimated |
+    #: reference_frame_marginal
+    template_setting: str
     R_ref: Tensor  # (3, 3) known or assumed object -> reference camera
     ref_pose_source: RefPoseSource  # "known" or "assumed"
     reference: PreparedImage | None = None
     #: how the reference elevation was obtained: {"source": known | given | estimated | none,
     #: "elevation_deg", "std_deg" (estimated only), "head" (estimated only)}
     ref_elevation: dict | None = None
+    #: reference_frame_marginal: one bank per elevation hypothesis (the first is ``bank``, at
+    #: the estimate's mean), their elevations (degrees) and log prior weights (H,)
+    hypotheses: list[TemplateBank] | None = None
+    hypothesis_elevation_deg: list[float] | None = None
+    hypothesis_log_weight: Tensor | None = None
 
 
 class NopePoseEstimator:
@@ -187,6 +202,7 @@ class NopePoseEstimator:
         R_ref: Tensor | None = None,
         ref_polar_deg: float | None = None,
         estimate_elevation: bool = True,
+        estimated_setting: str | None = None,
     ) -> ReferenceBank:
         """Predict the template latents of one reference (the expensive step: once per reference).
 
@@ -196,11 +212,19 @@ class NopePoseEstimator:
             ref_polar_deg: the reference camera's polar angle (90 - elevation, degrees) when
                 only that is known; ignored when ``R_ref`` is given.
             estimate_elevation: with neither given, estimate the elevation from the reference
-                image (``reference_frame_estimated``: the hint templates at the estimate) when
-                the estimator has an elevation head; False keeps the full-sphere
+                image when the estimator has an elevation head; False keeps the full-sphere
                 ``reference_frame`` templates.
+            estimated_setting: how an estimate is used, one of :data:`ESTIMATED_SETTINGS`:
+                ``reference_frame_estimated`` (the hint templates at the estimate's mean) or
+                ``reference_frame_marginal`` (three banks, at the mean and mean -/+ sqrt(3)
+                std, weights 2/3, 1/6, 1/6; about 3x the bank time); None:
+                :data:`NOTHING_KNOWN_SETTING`.
         """
+        estimated_setting = estimated_setting or NOTHING_KNOWN_SETTING
+        if estimated_setting not in ESTIMATED_SETTINGS:
+            raise InputError(f"estimated_setting {estimated_setting!r}: one of {', '.join(ESTIMATED_SETTINGS)}")
         ref_latent = self.encode(reference.image)
+        polars = None  # the hypotheses' polar angles (reference_frame_marginal)
         if R_ref is not None:
             from nope_pl.geometry import camera_polar_deg
 
@@ -212,6 +236,13 @@ class NopePoseEstimator:
             ref_polar_deg = round(float(est.polar_deg[0]), 1)
             elevation = {"source": "estimated", "elevation_deg": round(float(est.elevation_deg[0]), 2),
                          "std_deg": round(float(est.std_deg[0]), 2), "head": self.elevation_head_name}
+            if estimated_setting == "reference_frame_marginal":
+                elevations, log_weight = est.hypotheses()
+                polars = [round(90.0 - float(e), 1) for e in elevations[0]]
+                ref_polar_deg = polars[0]  # the mean: the first hypothesis
+                elevation["hypotheses"] = [
+                    {"elevation_deg": round(90.0 - p, 1), "prior": round(float(w), 4)}
+                    for p, w in zip(polars, log_weight.exp().tolist(), strict=True)]
         else:
             elevation = {"source": "none"}
         setting = resolve_template_setting("auto", R_ref is not None, ref_polar_deg is not None)
@@ -223,8 +254,19 @@ class NopePoseEstimator:
             R_ref = assumed_reference_rotation(90.0 if ref_polar_deg is None else ref_polar_deg)
             source = "assumed"
         if elevation["source"] == "estimated":
-            setting = "reference_frame_estimated"
-        bank = build_template_bank(
+            setting = estimated_setting
+        bank = self._bank(ref_latent, templates)
+        ref_bank = ReferenceBank(bank, templates.directions, setting, R_ref, source, reference, elevation)
+        if polars is not None:
+            ref_bank.hypotheses = [bank] + [
+                self._bank(ref_latent, templates_for("reference_frame_hint", self.level, polar_deg=p))
+                for p in polars[1:]]
+            ref_bank.hypothesis_elevation_deg = [round(90.0 - p, 1) for p in polars]
+            ref_bank.hypothesis_log_weight = log_weight.float().cpu()
+        return ref_bank
+
+    def _bank(self, ref_latent: Tensor, templates) -> TemplateBank:
+        return build_template_bank(
             self.model.unet,
             ref_latent,
             templates.R_templates.to(self.device),
@@ -232,7 +274,6 @@ class NopePoseEstimator:
             chunk_size=getattr(self.model, "chunk_size", 1024),
             dtype=_BANK_DTYPES[self.bank_dtype],
         )
-        return ReferenceBank(bank, templates.directions, setting, R_ref, source, reference, elevation)
 
     def match(self, ref_bank: ReferenceBank, query: PreparedImage | Tensor) -> PoseResult:
         """Match one query (prepared image, or (3, S, S) tensor) against a reference's bank."""
@@ -243,7 +284,13 @@ class NopePoseEstimator:
             mask = query.mask if isinstance(query, PreparedImage) else None
             image, gains = match_exposure(image, reference.image, mask, reference.mask)
             gain = float(gains[0])
-        result = match(self.encode(image), ref_bank.bank, k=self.k, temperature=self.temperature)
+        latent = self.encode(image)
+        if ref_bank.hypotheses is None:
+            result = match(latent, ref_bank.bank, k=self.k, temperature=self.temperature)
+            candidates, R_ref, elevation = ref_bank.bank.R_templates[0], ref_bank.R_ref, ref_bank.ref_elevation
+        else:
+            result, R_ref, elevation = self._match_marginal(ref_bank, latent)
+            candidates = result.R_directions[0]
         pose = PoseResult.from_match(
             result,
             0,
@@ -251,15 +298,35 @@ class NopePoseEstimator:
             template_setting=ref_bank.template_setting,
             template_level=self.level,
             frame="relative",
-            candidates=ref_bank.bank.R_templates[0],
+            candidates=candidates,
             directions=ref_bank.directions,
-            R_ref=ref_bank.R_ref,
+            R_ref=R_ref,
             ref_pose_source=ref_bank.ref_pose_source,
         )
-        pose.ref_elevation = ref_bank.ref_elevation
+        pose.ref_elevation = elevation
         if gain is not None:
             pose.extras["exposure_gain"] = gain  # query pixels x gain (1: unchanged)
         return pose
+
+    def _match_marginal(self, ref_bank: ReferenceBank, latent: Tensor):
+        """The query against every elevation hypothesis of ``ref_bank``, the hypothesis summed
+        out: (result, the assumed R_ref of the top-1's hypothesis, ``ref_elevation`` with each
+        hypothesis's posterior and the elevation behind the top-1)."""
+        from nope_pl.retrieval.estimate import ReferenceBanks, match_pairs_marginal
+
+        inverse = torch.zeros(latent.shape[0], dtype=torch.long, device=latent.device)
+        result = match_pairs_marginal(
+            [ReferenceBanks(bank, inverse) for bank in ref_bank.hypotheses],
+            ref_bank.hypothesis_log_weight.to(latent.device), latent, k=self.k,
+            temperature=self.temperature)
+        top1_h = int(result.best_hypothesis[0, result.topk_idx[0, 0]])
+        top1_elevation = ref_bank.hypothesis_elevation_deg[top1_h]
+        elevation = dict(ref_bank.ref_elevation)
+        elevation["hypotheses"] = [
+            {**h, "posterior": round(float(p), 4)}
+            for h, p in zip(elevation["hypotheses"], result.hypothesis_prob[0].tolist(), strict=True)]
+        elevation["top1_elevation_deg"] = top1_elevation  # the hypothesis the answer stands on
+        return result, assumed_reference_rotation(90.0 - top1_elevation), elevation
 
     def estimate(
         self,

@@ -133,6 +133,9 @@ def track(
             "is_ambiguous": result.is_ambiguous,
             "normalized_entropy": round(result.normalized_entropy, 4),
             "template_setting": result.template_setting,
+            # reference_frame_marginal: the elevation hypothesis this frame's answer stands on
+            **({"ref_elevation_deg": result.ref_elevation["top1_elevation_deg"]}
+               if "top1_elevation_deg" in (result.ref_elevation or {}) else {}),
             "warnings": list(prepared.warnings),
         })
         counter.update(1)

@@ -34,6 +34,7 @@ from nope_pl.inference.images import (
     load_image,
 )
 from nope_pl.inference.inputs import PairSpec, RecordViews, read_pose_file, read_record
+from nope_pl.inference.nope import ESTIMATED_SETTINGS
 from nope_pl.retrieval import resolve_template_setting
 
 __all__ = ["EMBEDDED_IMAGE_SIZE", "PairSpec", "PoseOptions", "PoseSession"]
@@ -42,7 +43,8 @@ __all__ = ["EMBEDDED_IMAGE_SIZE", "PairSpec", "PoseOptions", "PoseSession"]
 EMBEDDED_IMAGE_SIZE = 64
 
 #: template placements a session can be asked for (``auto``: the most informed the inputs allow)
-TEMPLATE_CHOICES = ("auto", "benchmark", "reference_frame", "reference_frame_hint")
+TEMPLATE_CHOICES = ("auto", "benchmark", "reference_frame", "reference_frame_hint",
+                    "reference_frame_estimated", "reference_frame_marginal")
 
 
 @dataclass
@@ -295,6 +297,20 @@ class PoseSession:
         n = self._n
         polar = None if pair.ref_elevation_deg is None else 90.0 - pair.ref_elevation_deg
         templates = self.options.templates
+        if templates in ESTIMATED_SETTINGS:
+            given = [n(flag) for flag, value in (("ref_pose", R_ref), ("ref_elevation_deg", polar))
+                     if value is not None]
+            if given:
+                raise InputError(f"{pair.where}{n('templates')} {templates} estimates the reference "
+                                 f"elevation from the image, but {' and '.join(given)} gives it: "
+                                 f"use {n('templates')} auto")
+            if self.estimator.elevation_head is None:
+                raise InputError(f"{pair.where}{n('templates')} {templates} needs an elevation head "
+                                 f"({n('elevation_head')} is none, or none is made for this model's encoder)")
+            key = (ref.source, pair.ref_mask, pair.ref_bbox, templates)
+            if key not in self._banks:
+                self._banks[key] = self.estimator.reference_bank(ref, estimated_setting=templates)
+            return self._banks[key]
         try:
             setting = resolve_template_setting(templates, R_ref is not None, polar is not None)
         except ValueError as e:  # the library names parameters; say which inputs give them

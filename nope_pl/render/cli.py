@@ -74,8 +74,10 @@ def build_render_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--source",
-        choices=["procedural", "folder", "shapenet"],
-        help="mesh source (default procedural)",
+        choices=["procedural", "composite", "folder", "shapenet"],
+        help="mesh source (default procedural; composite: random upright composites of "
+        "primitives, a shape family that is no benchmark category, one category 'composite', "
+        "with --train-categories all)",
     )
     p.add_argument(
         "--source-root",
@@ -195,7 +197,7 @@ def build_preview_parser() -> argparse.ArgumentParser:
     p.add_argument("--views", type=int, default=3, help="views per instance (1-4)")
     p.add_argument("--image-size", type=int, default=RENDER_IMAGE_SIZE, help="tile size in pixels")
     p.add_argument("--seed", type=int, default=0, help="dataset seed whose instances to show")
-    p.add_argument("--source", choices=["procedural", "folder", "shapenet"], default="procedural")
+    p.add_argument("--source", choices=["procedural", "composite", "folder", "shapenet"], default="procedural")
     p.add_argument("--source-root", type=Path, default=None)
     p.add_argument("--up-axis", choices=["x", "y", "z"], default="z")
     p.add_argument(
@@ -221,7 +223,13 @@ def preview_main(argv: list[str]) -> int:
     from nope_pl.render.preview import contact_sheet, save_png, template_sheet
     from nope_pl.render.procedural.categories import CATEGORIES
     from nope_pl.render.renderer import EGLUnavailableError
-    from nope_pl.render.sources import build_mesh, folder_sources, load_mesh_file, shapenet_sources
+    from nope_pl.render.sources import (
+        build_mesh,
+        composite_sources,
+        folder_sources,
+        load_mesh_file,
+        shapenet_sources,
+    )
 
     a = build_preview_parser().parse_args(argv)
     try:
@@ -234,10 +242,12 @@ def preview_main(argv: list[str]) -> int:
         else:
             meshes = None
             if a.source != "procedural":
-                if a.source_root is None:
+                if a.source_root is None and a.source != "composite":
                     raise SystemExit(f"error: --source {a.source} needs --source-root")
                 found = (
-                    folder_sources(a.source_root, a.categories, a.up_axis)
+                    composite_sources()
+                    if a.source == "composite"
+                    else folder_sources(a.source_root, a.categories, a.up_axis)
                     if a.source == "folder"
                     else shapenet_sources(a.source_root, a.categories)
                 )

@@ -56,6 +56,7 @@ from nope_pl.render.renderer import (
 from nope_pl.render.sources import (
     ObjectSource,
     build_mesh,
+    composite_sources,
     folder_sources,
     is_unseen_category,
     shapenet_sources,
@@ -430,13 +431,15 @@ def _normalise_counts(objects_per_category, splits) -> dict[str, int]:
 def _collect_sources(source: str, source_root, categories, up_axis: str):
     if source == "procedural":
         return None
+    if source == "composite":
+        return composite_sources()
     if source_root is None:
         raise ValueError(f"--source {source} needs --source-root")
     if source == "folder":
         return folder_sources(source_root, categories, up_axis=up_axis)
     if source == "shapenet":
         return shapenet_sources(source_root, categories)
-    raise ValueError(f"unknown source {source!r}; expected procedural, folder or shapenet")
+    raise ValueError(f"unknown source {source!r}; expected procedural, composite, folder or shapenet")
 
 
 def render_dataset(

@@ -24,6 +24,7 @@ from nope_pl.retrieval.matching import (
 )
 
 __all__ = [
+    "MarginalMatchResult",
     "ReferenceBanks",
     "build_reference_banks",
     "estimate_poses",
@@ -38,6 +39,17 @@ class ReferenceBanks:
 
     bank: TemplateBank  # (U, N, ...) one bank per distinct reference
     inverse: Tensor  # (B,) long: pair -> its reference's bank
+
+
+@dataclass
+class MarginalMatchResult(MatchResult):
+    """A :class:`MatchResult` whose hypothesis about the reference was summed out
+    (:func:`match_pairs_marginal`): ``topk_R`` / ``R_pred`` are each direction's rotation under
+    its most probable hypothesis, which depends on the query."""
+
+    R_directions: Tensor  # (B, N, 3, 3) each direction's rotation under its most probable hypothesis
+    best_hypothesis: Tensor  # (B, N) long: that hypothesis
+    hypothesis_prob: Tensor  # (B, H) posterior of each hypothesis, p(h | q) = sum_j p(h, j | q)
 
 
 def build_reference_banks(
@@ -107,7 +119,7 @@ def match_pairs_marginal(
     query_latent: Tensor,
     k: int = 5,
     temperature: Temperature = "auto",
-) -> MatchResult:
+) -> MarginalMatchResult:
     """Match each query against the banks of several hypotheses about its reference (e.g. the
     reference camera's elevation), weighted by their prior, and marginalise the hypothesis out.
 
@@ -151,9 +163,10 @@ def match_pairs_marginal(
     K = min(k, N)
     topk_idx = log_prob.topk(K, dim=-1).indices
     best_h = joint.argmax(dim=1)  # (B, N) most probable hypothesis of each direction
+    R_directions = R_all.gather(1, best_h[:, None, :, None, None].expand(B, 1, N, 3, 3)).squeeze(1)
     rows = torch.arange(B, device=topk_idx.device)[:, None]
-    topk_R = R_all[rows, best_h[rows, topk_idx], topk_idx]  # (B, K, 3, 3)
-    return MatchResult(
+    topk_R = R_directions[rows, topk_idx]  # (B, K, 3, 3)
+    return MarginalMatchResult(
         distances=distances.gather(1, best_h[:, None]).squeeze(1),  # of each direction's best h
         log_prob=log_prob,
         prob=prob,
@@ -163,4 +176,7 @@ def match_pairs_marginal(
         topk_scores=prob.gather(1, topk_idx),
         R_pred=topk_R[:, 0],
         ambiguity=summarize_ambiguity(prob, hypotheses[0].bank.directions, log_prob=log_prob),
+        R_directions=R_directions,
+        best_hypothesis=best_h,
+        hypothesis_prob=torch.logsumexp(joint, dim=2).exp(),
     )
