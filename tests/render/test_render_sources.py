@@ -183,3 +183,31 @@ def test_variants_refuse_what_they_would_break(mesh_folder, tmp_path):
     with pytest.raises(ValueError, match="unseen split would hold the training models"):
         render_dataset(tmp_path / "ds", {"train": 2, "unseen": 1}, image_size=32, workers=0,
                        source="folder", source_root=mesh_folder, train_categories="all", progress=False)
+
+
+def test_composites_are_a_seeded_upright_family_rendered_as_one_category(tmp_path):
+    """`--source composite`: random upright composites of primitives, one category
+    ``composite`` that is none of the benchmark's, rebuilt from its record's seed."""
+    from nope_pl.render.procedural.composite import composite_object
+    from nope_pl.render.procedural.categories import CATEGORIES
+
+    a, b, c = composite_object(7), composite_object(7), composite_object(8)
+    np.testing.assert_array_equal(a.vertices, b.vertices)  # a pure function of the seed
+    assert a.vertices.shape != c.vertices.shape or not np.allclose(a.vertices, c.vertices)
+    lo, hi = a.bounds
+    np.testing.assert_allclose((lo + hi) / 2, 0.0, atol=1e-6)  # normalised like every object
+    assert np.linalg.norm(hi - lo) == pytest.approx(1.0, abs=1e-6)
+    for seed in range(6):  # it stands: the base's flat bottom is the lowest face, facing down
+        m = composite_object(seed)
+        bottom = m.vertices[:, 2] < m.bounds[0, 2] + 1e-6
+        assert bottom.sum() >= 3 and m.vertex_normals[bottom][:, 2].min() < -0.95, seed
+    assert "composite" not in CATEGORIES
+    out = render_dataset(tmp_path / "ds", {"train": 3}, image_size=32, workers=0, splits=["train"],
+                         source="composite", train_categories="all", progress=False)
+    records = json.loads((out / "train" / METADATA_NAME).read_text())
+    assert [r["category_name"] for r in records] == ["composite"] * 3
+    assert len({r["mesh_source"]["seed"] for r in records}) == 3
+    assert all(r["mesh_source"]["kind"] == "composite" and "licence" in r["mesh_source"]["provenance"]
+               for r in records)
+    rebuilt = load_record_mesh(records[0])
+    np.testing.assert_array_equal(rebuilt.vertices, composite_object(records[0]["mesh_source"]["seed"]).vertices)

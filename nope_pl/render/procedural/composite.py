@@ -3,7 +3,7 @@
 For training what should carry over to categories never seen (e.g. the reference-elevation
 head's cues: the visible top faces, the foreshortening of a standing object), without the
 look of any of the 23 categories. Each object stands on the ground (its base part rests on
-z = 0) and grows upwards: a base, then 1-5 parts stacked on the part below or attached to its
+z = 0 on a flat bottom) and grows upwards: a base, then 1-5 parts stacked on the part below or attached to its
 side, each a box, cylinder, cone frustum, ellipsoid or lathe profile of random proportions,
 with a random texture (solid, stripes, checker, grain, bands). The front (+x) is not defined
 and the parts are placed off-axis, so in general no symmetry holds (``Symmetry()``: none is
@@ -25,6 +25,7 @@ from nope_pl.render.procedural.textures import Bands, Checker, Grain, Solid, Str
 __all__ = ["composite_object"]
 
 _KINDS = ("box", "cylinder", "frustum", "ellipsoid", "lathe")
+_BASE_KINDS = ("box", "cylinder", "frustum", "lathe")  # a flat bottom: the object stands
 
 
 def _texture(rng: np.random.Generator) -> Texture:
@@ -65,7 +66,7 @@ def composite_object(seed: int) -> trimesh.Trimesh:
     asm = Assembly()
     # the base: wider than tall or a column, resting on the ground
     w, d, h = rng.uniform(0.3, 1.4), rng.uniform(0.3, 1.4), rng.uniform(0.1, 1.0)
-    kind = str(rng.choice(_KINDS))
+    kind = str(rng.choice(_BASE_KINDS))
     asm.add("base", _part(rng, kind, w, d, h).transformed(rotation_z(rng.uniform(0, np.pi))), _texture(rng))
     tops = [(np.zeros(2), w, d, h)]  # (xy centre, width, depth, top height) of each part
     for i in range(int(rng.integers(1, 6))):
