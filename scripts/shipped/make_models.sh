@@ -57,14 +57,16 @@ for pair in nope_protocol:protocol nope_general:general; do
   cp "$run/results.md" "$OUT/${name}_settings.md"
   cp "$run/results.json" "$OUT/${name}_settings.json"
 done
-# 5. The elevation estimate's uncertainty marginalised (three hypotheses), nope_protocol only.
-if [ ! -f "$OUT/nope_protocol_marginal.json" ]; then
-  "$PY" -m nope_pl test --ckpt_path nope_protocol \
-    --model.init_args.test_settings '[reference_frame_marginal]' --model.init_args.elevation_head protocol
-  run=$(ls -td "runs/shipped/nope_protocol/test"/version_* | head -1)
-  cp "$run/results.md" "$OUT/nope_protocol_marginal.md"
-  cp "$run/results.json" "$OUT/nope_protocol_marginal.json"
-fi
+# 5. The elevation estimate's uncertainty marginalised (three hypotheses), each model with its head.
+for pair in nope_protocol:protocol nope_general:general; do
+  name=${pair%%:*} head=${pair##*:}
+  [ -f "$OUT/${name}_marginal.json" ] && continue
+  "$PY" -m nope_pl test --ckpt_path "$name" \
+    --model.init_args.test_settings '[reference_frame_marginal]' --model.init_args.elevation_head "$head"
+  run=$(ls -td "runs/shipped/$name/test"/version_* | head -1)
+  cp "$run/results.md" "$OUT/${name}_marginal.md"
+  cp "$run/results.json" "$OUT/${name}_marginal.json"
+done
 
 # 6. Table 2 (occlusion) of both models, the paper's protocol.
 [ -f "$OUT/occlusion/occlusion.json" ] || "$PY" -m nope_pl sweep occlusion \
