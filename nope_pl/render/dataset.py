@@ -504,6 +504,10 @@ def render_dataset(
     root_str = None if source_root is None else str(Path(source_root).expanduser().resolve())
     manifest = _manifest(image_size, seed, source, root_str, supersample, categories, train_categories)
     sources = _collect_sources(source, source_root, categories, up_axis)
+    if source == "composite" and train_categories != "all" and "train" in splits:
+        raise ValueError(
+            f"{out_dir}: the composite source is none of the paper's 13 training categories, so "
+            f"its train split would be empty; give train_categories='all' (--train-categories all)")
     if sources is not None and train_categories == "all" and "unseen" in splits:
         raise ValueError(
             f"{out_dir}: train_categories='all' trains on every model of the {source} source, so "

@@ -211,3 +211,6 @@ def test_composites_are_a_seeded_upright_family_rendered_as_one_category(tmp_pat
                for r in records)
     rebuilt = load_record_mesh(records[0])
     np.testing.assert_array_equal(rebuilt.vertices, composite_object(records[0]["mesh_source"]["seed"]).vertices)
+    with pytest.raises(ValueError, match="train_categories='all'"):
+        render_dataset(tmp_path / "ds2", {"train": 3}, image_size=32, workers=0, splits=["train"],
+                       source="composite", progress=False)
