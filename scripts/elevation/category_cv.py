@@ -9,6 +9,9 @@ recipe is chosen by.
 
     python scripts/elevation/category_cv.py NAME --config configs/elevation/protocol.yaml \
         --config configs/elevation/protocol_objects500.yaml [--config OVERLAY ...]
+    # a recipe trained on all 23 categories (the general head): folds over the 23
+    python scripts/elevation/category_cv.py general --categories all \
+        --config configs/elevation/protocol.yaml --config configs/elevation/general.yaml
 
 Each fold runs ``python -m nope_pl fit`` in ``runs/elevation_cv/NAME/fold<k>/`` and is skipped
 when its head exists, so an interrupted study resumes. Writes
@@ -25,14 +28,16 @@ import sys
 from pathlib import Path
 
 from nope_pl.lit.resume import read_metrics_history
-from nope_pl.render import TRAIN_CATEGORIES
+from nope_pl.render import TRAIN_CATEGORIES, UNSEEN_CATEGORIES
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def folds(n: int) -> list[list[str]]:
-    """The training categories dealt round-robin into ``n`` folds (fixed, not tuned)."""
-    cats = list(TRAIN_CATEGORIES)
+def folds(n: int, categories: str = "protocol") -> list[list[str]]:
+    """The training categories dealt round-robin into ``n`` folds (fixed, not tuned):
+    ``protocol`` the paper's 13, ``all`` the 23 of a recipe trained on every category
+    (``configs/elevation/general.yaml``: the unseen categories' TRAINING instances)."""
+    cats = list(TRAIN_CATEGORIES) + (list(UNSEEN_CATEGORIES) if categories == "all" else [])
     return [cats[k::n] for k in range(n)]
 
 
@@ -117,10 +122,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("name", help="the recipe's name (folders and result files)")
     parser.add_argument("--config", action="append", required=True, help="fit configs, in order")
     parser.add_argument("--folds", type=int, default=4)
+    parser.add_argument("--categories", choices=["protocol", "all"], default="protocol",
+                        help="the categories dealt into folds: the 13 training ones (protocol) or "
+                        "all 23 (a recipe trained on every category, e.g. the general head)")
     parser.add_argument("--out", default=str(ROOT / "docs" / "results" / "elevation_cv"))
     parser.add_argument("--python", default=sys.executable)
     a = parser.parse_args(argv)
-    rows = [run_fold(a.name, a.config, k, cats, a.python) for k, cats in enumerate(folds(a.folds))]
+    rows = [run_fold(a.name, a.config, k, cats, a.python) for k, cats in enumerate(folds(a.folds, a.categories))]
     mean = {key: round(sum(r[key] for r in rows) / len(rows), 2)
             for key in ("held_out_mae_deg", "held_out_within10_pct", "novel_instances_mae_deg",
                         "held_out_mean_std_deg", "held_out_rms_error_over_std",
@@ -128,7 +136,7 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / f"{a.name}.json").write_text(json.dumps(
-        {"recipe": a.name, "configs": a.config, "folds": rows, "mean": mean}, indent=2) + "\n")
+        {"recipe": a.name, "configs": a.config, "categories": a.categories, "folds": rows, "mean": mean}, indent=2) + "\n")
     lines = [f"# Elevation head `{a.name}`: categories held out, {a.folds} folds", "",
              "configs: " + " + ".join(f"`{c}`" for c in a.config), "",
              "| fold | held-out categories | held-out MAE (deg) | within 10 deg (%) | novel instances MAE "
