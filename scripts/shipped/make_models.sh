@@ -22,14 +22,27 @@ if [ ! -f nope_pl/assets/models/nope_protocol/table1.md ]; then
     --notes "The paper's protocol: trained on the 13 training categories only; its unseen figures are on categories it never saw."
 fi
 
-# 2. nope_general: nope_protocol fine-tuned on all 23 categories (configs/shipped/nope_general.yaml),
-#    paired with the elevation head trained on all 23 categories too (configs/elevation/general.yaml).
+# 2. The elevation heads: `protocol` (13 training categories + 2,000 random composites) and
+#    `general` (all 23 categories + the composites), each chosen by the cross-validation over
+#    held-out categories (docs/results.md, "Choosing a head for new categories").
+[ -f data/composite_train/train/metaData_shapeNet.json ] || "$PY" -m nope_pl render --source composite \
+  --out data/composite_train --train 2000 --splits train --train-categories all --image-size 64
+[ -f nope_pl/assets/elevation/nope_small_kl_protocol.safetensors ] || {
+  "$PY" -m nope_pl fit --config configs/elevation/protocol.yaml \
+    --config configs/elevation/protocol_objects500.yaml --config configs/elevation/protocol_composites.yaml
+  run=$(ls -td runs/elevation_composites/protocol/version_* | head -1)
+  cp "$run/elevation_head.safetensors" nope_pl/assets/elevation/nope_small_kl_protocol.safetensors
+  cp "$run/elevation_head.json" nope_pl/assets/elevation/nope_small_kl_protocol.json
+}
 [ -f nope_pl/assets/elevation/nope_small_kl_general.safetensors ] || {
-  "$PY" -m nope_pl fit --config configs/elevation/protocol.yaml --config configs/elevation/general.yaml
-  run=$(ls -td runs/elevation_general/general/version_* | head -1)
+  "$PY" -m nope_pl fit --config configs/elevation/protocol.yaml --config configs/elevation/general.yaml \
+    --config configs/elevation/general_composites.yaml
+  run=$(ls -td runs/elevation_general_composites/general/version_* | head -1)
   cp "$run/elevation_head.safetensors" nope_pl/assets/elevation/nope_small_kl_general.safetensors
   cp "$run/elevation_head.json" nope_pl/assets/elevation/nope_small_kl_general.json
 }
+# nope_general: nope_protocol fine-tuned on all 23 categories (configs/shipped/nope_general.yaml),
+# paired with the `general` head.
 [ -f "$GENERAL_CKPT" ] && [ -f runs/nope_general/nope/version_0/val_summary.md ] || \
   "$PY" -m nope_pl fit --config configs/quickstart.yaml --config configs/shipped/nope_general.yaml --ckpt_path last
 if [ ! -f nope_pl/assets/models/nope_general/table1.md ]; then

@@ -59,8 +59,8 @@ def test_the_shipped_head_is_for_the_embedded_encoder():
 def test_shipped_head_error_on_unseen_objects_is_bounded(tmp_path, name, bound):
     """Fresh renders (a dataset seed no shipped model was trained with) of the unseen
     categories: the mean absolute elevation error stays under a pinned bound (validation:
-    `protocol` 15.4 deg on categories it never saw; `general`, which trained on other
-    instances of these categories, 4.9 deg)."""
+    `protocol` 13.8 deg on categories it never saw; `general`, which trained on other
+    instances of these categories, 6.7 deg)."""
     from nope_pl.render import egl_available, render_dataset
 
     ok, why = egl_available()
