@@ -5,7 +5,7 @@
 # no benchmark category), so that the head learns elevation cues of standing objects in
 # general rather than of 13 categories. Judged by the cross-validation over held-out TRAINING
 # categories (scripts/elevation/category_cv.py), never on the unseen ones.
-# The extra data, once (about 6 min on a 2-core CPU):
+# The extra data, once (about 2 min on an idle 2-core CPU; 2,000 more rendered at 19 objects/s):
 #   python -m nope_pl render --source composite --out data/composite_train --train 2000 \
 #       --splits train --train-categories all --image-size 64
 #   python -m nope_pl fit --config configs/elevation/protocol.yaml \
