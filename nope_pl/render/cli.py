@@ -223,13 +223,7 @@ def preview_main(argv: list[str]) -> int:
     from nope_pl.render.preview import contact_sheet, save_png, template_sheet
     from nope_pl.render.procedural.categories import CATEGORIES
     from nope_pl.render.renderer import EGLUnavailableError
-    from nope_pl.render.sources import (
-        build_mesh,
-        composite_sources,
-        folder_sources,
-        load_mesh_file,
-        shapenet_sources,
-    )
+    from nope_pl.render.sources import build_mesh, collect_sources, load_mesh_file
 
     a = build_preview_parser().parse_args(argv)
     try:
@@ -240,21 +234,14 @@ def preview_main(argv: list[str]) -> int:
                 mesh = CATEGORIES[a.category].generate(a.instance_seed).mesh
             sheet = template_sheet(mesh, a.level, a.image_size, a.save_dir)
         else:
-            meshes = None
-            if a.source != "procedural":
-                if a.source_root is None and a.source != "composite":
-                    raise SystemExit(f"error: --source {a.source} needs --source-root")
-                found = (
-                    composite_sources()
-                    if a.source == "composite"
-                    else folder_sources(a.source_root, a.categories, a.up_axis)
-                    if a.source == "folder"
-                    else shapenet_sources(a.source_root, a.categories)
-                )
-                meshes = {
-                    c: [build_mesh(s.mesh_source)[0] for s in srcs[: a.instances]]
-                    for c, srcs in found.items()
-                }
+            try:
+                found = collect_sources(a.source, a.source_root, a.categories, a.up_axis)
+            except ValueError as e:  # a missing --source-root
+                raise SystemExit(f"error: {e}") from None
+            meshes = None if found is None else {
+                c: [build_mesh(s.mesh_source)[0] for s in srcs[: a.instances]]
+                for c, srcs in found.items()
+            }
             sheet = contact_sheet(a.categories, a.instances, a.views, a.image_size, a.seed, meshes)
     except EGLUnavailableError as e:
         print(f"error: {e}", file=sys.stderr)

@@ -56,10 +56,8 @@ from nope_pl.render.renderer import (
 from nope_pl.render.sources import (
     ObjectSource,
     build_mesh,
-    composite_sources,
-    folder_sources,
+    collect_sources,
     is_unseen_category,
-    shapenet_sources,
     synset_of,
 )
 
@@ -428,20 +426,6 @@ def _normalise_counts(objects_per_category, splits) -> dict[str, int]:
     return counts
 
 
-def _collect_sources(source: str, source_root, categories, up_axis: str):
-    if source == "procedural":
-        return None
-    if source == "composite":
-        return composite_sources()
-    if source_root is None:
-        raise ValueError(f"--source {source} needs --source-root")
-    if source == "folder":
-        return folder_sources(source_root, categories, up_axis=up_axis)
-    if source == "shapenet":
-        return shapenet_sources(source_root, categories)
-    raise ValueError(f"unknown source {source!r}; expected procedural, composite, folder or shapenet")
-
-
 def render_dataset(
     out_dir: str | Path,
     objects_per_category: int | Mapping[str, int],
@@ -503,7 +487,7 @@ def render_dataset(
     counts = _normalise_counts(objects_per_category, splits)
     root_str = None if source_root is None else str(Path(source_root).expanduser().resolve())
     manifest = _manifest(image_size, seed, source, root_str, supersample, categories, train_categories)
-    sources = _collect_sources(source, source_root, categories, up_axis)
+    sources = collect_sources(source, source_root, categories, up_axis)
     if source == "composite" and train_categories != "all" and "train" in splits:
         raise ValueError(
             f"{out_dir}: the composite source is none of the paper's 13 training categories, so "

@@ -40,6 +40,7 @@ __all__ = [
     "load_mesh_file",
     "load_record_mesh",
     "build_mesh",
+    "collect_sources",
     "composite_sources",
     "synset_of",
 ]
@@ -264,3 +265,23 @@ def shapenet_sources(
 def is_unseen_category(category_name: str) -> bool:
     """Categories outside the 13 training ones go to the ``unseen`` split."""
     return category_name in UNSEEN_CATEGORIES or category_name not in CATEGORIES
+
+
+def collect_sources(
+    source: str, source_root: str | Path | None = None, categories: list[str] | None = None,
+    up_axis: str = "z",
+) -> dict[str, list[ObjectSource]] | None:
+    """The objects of a ``--source`` (``render``, ``preview``): None for ``procedural`` (the
+    categories' own generators), else category name -> sources. ``folder`` and ``shapenet``
+    need ``source_root``."""
+    if source == "procedural":
+        return None
+    if source == "composite":
+        return composite_sources()
+    if source_root is None:
+        raise ValueError(f"--source {source} needs --source-root")
+    if source == "folder":
+        return folder_sources(source_root, categories, up_axis=up_axis)
+    if source == "shapenet":
+        return shapenet_sources(source_root, categories)
+    raise ValueError(f"unknown source {source!r}; expected procedural, composite, folder or shapenet")
