@@ -20,7 +20,15 @@ import trimesh
 
 from nope_pl.render.procedural.assembly import Assembly
 from nope_pl.render.procedural.shapes import Geom, box, ellipsoid, frustum, lathe, rotation_z
-from nope_pl.render.procedural.textures import Bands, Checker, Grain, Solid, Stripes, Texture, random_colour
+from nope_pl.render.procedural.textures import (
+    Bands,
+    Checker,
+    Grain,
+    Solid,
+    Stripes,
+    Texture,
+    random_colour,
+)
 
 __all__ = ["composite_object"]
 
