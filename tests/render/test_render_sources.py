@@ -188,8 +188,8 @@ def test_variants_refuse_what_they_would_break(mesh_folder, tmp_path):
 def test_composites_are_a_seeded_upright_family_rendered_as_one_category(tmp_path):
     """`--source composite`: random upright composites of primitives, one category
     ``composite`` that is none of the benchmark's, rebuilt from its record's seed."""
-    from nope_pl.render.procedural.composite import composite_object
     from nope_pl.render.procedural.categories import CATEGORIES
+    from nope_pl.render.procedural.composite import composite_object
 
     a, b, c = composite_object(7), composite_object(7), composite_object(8)
     np.testing.assert_array_equal(a.vertices, b.vertices)  # a pure function of the seed
