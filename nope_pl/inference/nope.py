@@ -67,10 +67,17 @@ class ReferenceBank:
     #: "elevation_deg", "std_deg" (estimated only), "head" (estimated only)}
     ref_elevation: dict | None = None
     #: reference_frame_marginal: one bank per elevation hypothesis (the first is ``bank``, at
-    #: the estimate's mean), their elevations (degrees) and log prior weights (H,)
+    #: the estimate's mean) and their log prior weights (H,); their elevations are listed in
+    #: ``ref_elevation["hypotheses"]``
     hypotheses: list[TemplateBank] | None = None
-    hypothesis_elevation_deg: list[float] | None = None
     hypothesis_log_weight: Tensor | None = None
+
+    @property
+    def hypothesis_elevation_deg(self) -> list[float] | None:
+        """reference_frame_marginal: each hypothesis's elevation (degrees), bank order."""
+        if self.hypotheses is None:
+            return None
+        return [h["elevation_deg"] for h in self.ref_elevation["hypotheses"]]
 
 
 class NopePoseEstimator:
@@ -261,7 +268,6 @@ class NopePoseEstimator:
             ref_bank.hypotheses = [bank] + [
                 self._bank(ref_latent, templates_for("reference_frame_hint", self.level, polar_deg=p))
                 for p in polars[1:]]
-            ref_bank.hypothesis_elevation_deg = [round(90.0 - p, 1) for p in polars]
             ref_bank.hypothesis_log_weight = log_weight.float().cpu()
         return ref_bank
 

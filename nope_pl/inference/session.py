@@ -297,7 +297,8 @@ class PoseSession:
         n = self._n
         polar = None if pair.ref_elevation_deg is None else 90.0 - pair.ref_elevation_deg
         templates = self.options.templates
-        if templates in ESTIMATED_SETTINGS:
+        estimated = templates if templates in ESTIMATED_SETTINGS else None  # forced: the image decides
+        if estimated:
             given = [n(flag) for flag, value in (("ref_pose", R_ref), ("ref_elevation_deg", polar))
                      if value is not None]
             if given:
@@ -307,17 +308,15 @@ class PoseSession:
             if self.estimator.elevation_head is None:
                 raise InputError(f"{pair.where}{n('templates')} {templates} needs an elevation head "
                                  f"({n('elevation_head')} is none, or none is made for this model's encoder)")
-            key = (ref.source, pair.ref_mask, pair.ref_bbox, templates)
-            if key not in self._banks:
-                self._banks[key] = self.estimator.reference_bank(ref, estimated_setting=templates)
-            return self._banks[key]
-        try:
-            setting = resolve_template_setting(templates, R_ref is not None, polar is not None)
-        except ValueError as e:  # the library names parameters; say which inputs give them
-            given = str(e).replace("(R_ref)", f"({n('ref_pose')} or a {n('record')} view)").replace(
-                "(polar_deg)", f"({n('ref_elevation_deg')})")
-            raise InputError(f"{pair.where}{n('templates')} {templates}: {given}") from e
-        estimate = templates == "auto"  # nothing known: estimate the elevation
+            setting = templates
+        else:
+            try:
+                setting = resolve_template_setting(templates, R_ref is not None, polar is not None)
+            except ValueError as e:  # the library names parameters; say which inputs give them
+                given = str(e).replace("(R_ref)", f"({n('ref_pose')} or a {n('record')} view)").replace(
+                    "(polar_deg)", f"({n('ref_elevation_deg')})")
+                raise InputError(f"{pair.where}{n('templates')} {templates}: {given}") from e
+        estimate = templates == "auto" or estimated is not None  # nothing known: estimate the elevation
         if setting == "reference_frame":
             polar = None
         if setting == "reference_frame_hint" and polar is None:
@@ -334,7 +333,7 @@ class PoseSession:
             None if R_bank is None else tuple(R_bank.flatten().tolist()),
         )
         if key not in self._banks:
-            self._banks[key] = self.estimator.reference_bank(ref, R_bank, polar, estimate)
+            self._banks[key] = self.estimator.reference_bank(ref, R_bank, polar, estimate, estimated)
         return self._banks[key]
 
     # -------------------------------------------------------------- many frames
