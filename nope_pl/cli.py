@@ -29,6 +29,7 @@ LIGHTNING_SUBCOMMANDS = {
 #: name -> ("module:function", one-line help). The function takes argv and returns an exit code.
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "render": ("nope_pl.render.cli:main", "render the synthetic benchmark dataset to disk"),
+    "mirror": ("nope_pl.render.mirror:main", "mirror a rendered dataset (views flipped: exact views of the mirrored objects)"),
     "preview": ("nope_pl.render.cli:preview_main", "contact sheet of every category / templates"),
     "pose": ("nope_pl.inference.cli:main", "estimate the relative pose of your own ref/query images"),
     "sweep": ("nope_pl.sweeps.cli:main", "robustness sweeps (occlusion) over checkpoints"),
