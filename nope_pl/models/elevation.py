@@ -130,7 +130,10 @@ class ElevationHead(nn.Module):
 
     @torch.no_grad()
     def estimate(self, latent: Tensor) -> ElevationEstimate:
-        prob = torch.softmax(self(latent).float(), -1)
+        return self.estimate_from_prob(torch.softmax(self(latent).float(), -1))
+
+    def estimate_from_prob(self, prob: Tensor) -> ElevationEstimate:
+        """(B, bins) a distribution over the bins -> its mean and standard deviation."""
         mean = (prob * self.centres_deg).sum(-1)
         std = ((prob * (self.centres_deg[None] - mean[:, None]) ** 2).sum(-1)).sqrt()
         return ElevationEstimate(mean, std, prob)

@@ -90,6 +90,7 @@ def calibration(run: Path, held_out: list[str]) -> dict[str, float]:
     import yaml
 
     from nope_pl.data.datamodule import HELD_OUT, PairDataModule
+    from nope_pl.data.dataset import VIEWS_PER_KIND, load_rgba, rgba_to_tensors, view_image_path
     from nope_pl.lit.elevation import elevation_deg
     from nope_pl.models.elevation import load_head
     from nope_pl.models.encoder import FrozenEncoder
@@ -108,12 +109,24 @@ def calibration(run: Path, held_out: list[str]) -> dict[str, float]:
     head, _ = load_head(run / "elevation_head", encoder.fingerprint)
     with torch.no_grad():
         est = head.eval().estimate(latents)
+        # the same views flipped left-right (an exact view of the mirrored object, at the same
+        # elevation): the estimate averaged over both, a candidate test-time rule
+        split = dm.splits[dm.train_split]
+        images = torch.stack([
+            rgba_to_tensors(load_rgba(view_image_path(split.root, split.records[int(o)].idx, v),
+                                      data.get("image_size", 64)))[0]
+            for o in objects for v in range(2 * VIEWS_PER_KIND)])
+        est_mirror = head.estimate(torch.cat([encoder.encode(c.flip(-1)) for c in images.split(256)]))
+        est_both = head.estimate_from_prob((est.prob + est_mirror.prob) / 2)
     err = est.elevation_deg - truth
     z = err / est.std_deg.clamp_min(1e-3)
     return {
         "held_out_mean_std_deg": round(float(est.std_deg.mean()), 2),
         "held_out_rms_error_over_std": round(float(z.pow(2).mean().sqrt()), 2),
         "held_out_inside_hypotheses_pct": round(float(100 * (z.abs() <= 3 ** 0.5).float().mean()), 1),
+        "held_out_mae_recomputed_deg": round(float(err.abs().mean()), 2),
+        "held_out_mae_flipped_deg": round(float((est_mirror.elevation_deg - truth).abs().mean()), 2),
+        "held_out_mae_mirror_average_deg": round(float((est_both.elevation_deg - truth).abs().mean()), 2),
     }
 
 
@@ -132,7 +145,8 @@ def main(argv: list[str] | None = None) -> int:
     mean = {key: round(sum(r[key] for r in rows) / len(rows), 2)
             for key in ("held_out_mae_deg", "held_out_within10_pct", "novel_instances_mae_deg",
                         "held_out_mean_std_deg", "held_out_rms_error_over_std",
-                        "held_out_inside_hypotheses_pct")}
+                        "held_out_inside_hypotheses_pct", "held_out_mae_flipped_deg",
+                        "held_out_mae_mirror_average_deg")}
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / f"{a.name}.json").write_text(json.dumps(
@@ -140,13 +154,15 @@ def main(argv: list[str] | None = None) -> int:
     lines = [f"# Elevation head `{a.name}`: categories held out, {a.folds} folds", "",
              "configs: " + " + ".join(f"`{c}`" for c in a.config), "",
              "| fold | held-out categories | held-out MAE (deg) | within 10 deg (%) | novel instances MAE "
-             "| held-out mean std (deg) | RMS error / std | truth inside the 3 hypotheses (%) |",
-             "|---|---|---|---|---|---|---|---|"]
+             "| held-out mean std (deg) | RMS error / std | truth inside the 3 hypotheses (%) "
+             "| held-out MAE, views flipped | held-out MAE, mean of view and flip |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows + [{"fold": "mean", "held_out_categories": [], **mean}]:
         lines.append(f"| {r['fold']} | {', '.join(r['held_out_categories'])} | "
                      f"{r['held_out_mae_deg']:.2f} | {r['held_out_within10_pct']:.1f} | "
                      f"{r['novel_instances_mae_deg']:.2f} | {r['held_out_mean_std_deg']:.1f} | "
-                     f"{r['held_out_rms_error_over_std']:.2f} | {r['held_out_inside_hypotheses_pct']:.1f} |")
+                     f"{r['held_out_rms_error_over_std']:.2f} | {r['held_out_inside_hypotheses_pct']:.1f} | "
+                     f"{r['held_out_mae_flipped_deg']:.2f} | {r['held_out_mae_mirror_average_deg']:.2f} |")
     (out / f"{a.name}.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0
