@@ -123,28 +123,29 @@ def _mirror_object(src: Path, dst: Path, record: dict) -> None:
     tmp = dst.with_name(f".tmp-{dst.name}-{os.getpid()}")
     shutil.rmtree(tmp, ignore_errors=True)
     tmp.mkdir(parents=True)
-    width = None
-    for v in range(2 * VIEWS_PER_KIND):
-        path = src / view_file_name(v)
-        image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-        if image is None:
-            shutil.rmtree(tmp, ignore_errors=True)
-            raise MirrorError(f"{path}: missing or not a readable image")
-        width = image.shape[1]
-        if not cv2.imwrite(str(tmp / path.name), np.ascontiguousarray(image[:, ::-1]),
-                           [cv2.IMWRITE_PNG_COMPRESSION, 1]):
-            raise OSError(f"could not write {tmp / path.name}")
     try:
-        poses = np.load(src / POSES_NAME)
-        ref, query, K = poses["ref"], poses["query"], poses["K"]
-    except (OSError, KeyError, ValueError) as e:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise MirrorError(f"{src / POSES_NAME}: cannot be read as ref/query/K ({e})") from None
-    np.savez(tmp / POSES_NAME, ref=mirror_pose(ref).astype(ref.dtype),
-             query=mirror_pose(query).astype(query.dtype),
-             K=mirror_intrinsics(K, width).astype(K.dtype))
-    (tmp / RECORD_NAME).write_text(json.dumps(record, indent=1))
-    os.replace(tmp, dst)
+        width = None
+        for v in range(2 * VIEWS_PER_KIND):
+            path = src / view_file_name(v)
+            image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+            if image is None:
+                raise MirrorError(f"{path}: missing or not a readable image")
+            width = image.shape[1]
+            if not cv2.imwrite(str(tmp / path.name), np.ascontiguousarray(image[:, ::-1]),
+                               [cv2.IMWRITE_PNG_COMPRESSION, 1]):
+                raise OSError(f"could not write {tmp / path.name}")
+        try:
+            poses = np.load(src / POSES_NAME)
+            ref, query, K = poses["ref"], poses["query"], poses["K"]
+        except (OSError, KeyError, ValueError) as e:
+            raise MirrorError(f"{src / POSES_NAME}: cannot be read as ref/query/K ({e})") from None
+        np.savez(tmp / POSES_NAME, ref=mirror_pose(ref).astype(ref.dtype),
+                 query=mirror_pose(query).astype(query.dtype),
+                 K=mirror_intrinsics(K, width).astype(K.dtype))
+        (tmp / RECORD_NAME).write_text(json.dumps(record, indent=1))
+        os.replace(tmp, dst)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)  # a failed object leaves no temporary behind
 
 
 def _done(dst: Path, obj_id: str) -> bool:

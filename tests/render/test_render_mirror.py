@@ -187,3 +187,18 @@ def test_bad_sources_and_destinations_are_named(source, tmp_path, capsys):
         mirror_dataset(source, other, ["train"])
     assert cli_main(["mirror", str(tmp_path / "nothing"), str(tmp_path / "o")]) == 2
     assert "nothing: no such dataset folder" in capsys.readouterr().err
+
+
+@needs_gl
+def test_a_broken_source_object_is_named_and_leaves_nothing_behind(source, tmp_path):
+    import shutil
+
+    broken = tmp_path / "broken"
+    shutil.copytree(source, broken)
+    view_image_path(broken / "train", 1, 4).write_bytes(b"not a png")
+    out = tmp_path / "out"
+    with pytest.raises(MirrorError, match=r"000001/000004_ref.png: missing or not a readable image"):
+        mirror_dataset(broken, out, ["train"], progress=False)
+    images = out / "train" / "images"
+    assert sorted(p.name for p in images.iterdir()) == ["000000"]  # no temporary, no metadata
+    assert not (out / "train" / METADATA_NAME).exists()
