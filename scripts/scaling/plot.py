@@ -28,7 +28,11 @@ ROWS = {
     "objects500": (500, 2400, "training objects 40 -> 500"),
     "objects500+steps2x": (500, 4800, "training objects 40 -> 500, steps x2"),
     "objects500+steps4x": (500, 9600, "training objects 40 -> 500, steps x4"),
+    "objects500+mirrored": (500, 2400, "training objects 40 -> 500, + the mirror of each"),
 }
+#: rows that add data of another kind than more rendered objects: a marker of their own, off
+#: the objects and steps curves
+EXTRA_DATA_ROWS = {"objects500+mirrored": "+ mirrored objects"}
 #: validations whose metrics.csv rows were lost, recovered elsewhere: steps2x (a second process
 #: started on the run by a script error reset the file at step 3,875) from its best.ckpt
 #: callback state; steps4x (every resume reset the file, fixed since: MetricsHistory) from the
@@ -61,13 +65,16 @@ def main() -> None:
               f"{m['unseen_top5']:.1f} | {m['unseen_median']:.1f} | {m['novel_top1']:.1f} |")
 
     fig, ax = plt.subplots(figsize=(6, 4))
-    same_steps = [r for r in rows if r[2] == 2400]
+    same_steps = [r for r in rows if r[2] == 2400 and r[0] not in EXTRA_DATA_ROWS]
     xs = [r[1] for r in same_steps]
     for key, label in (("unseen_top1", "unseen top-1"), ("unseen_top5", "unseen top-5"),
                        ("novel_top1", "novel instances top-1")):
         line, = ax.plot(xs, [r[4][key] for r in same_steps], marker="o", label=label)
         for r in rows:
-            if r[2] != 2400:  # the same data, longer: an open marker of the same colour
+            if r[0] in EXTRA_DATA_ROWS:  # other data at the same count: a triangle
+                ax.plot([r[1]], [r[4][key]], marker="^", mfc="none", color=line.get_color(),
+                        label=f"{label}, {EXTRA_DATA_ROWS[r[0]]}")
+            elif r[2] != 2400:  # the same data, longer: an open marker of the same colour
                 ax.plot([r[1]], [r[4][key]], marker="s", mfc="none", color=line.get_color(),
                         label=f"{label}, {r[2]:,} steps")
     ax.axhline(59.8, ls="--", color="grey", label="paper unseen top-1 (59.8)")
@@ -88,7 +95,8 @@ def main() -> None:
         pts = sorted(set(pts) | set(RECOVERED_VAL.get(name, {}).items()))
         steps = ROWS[name][1]
         ax.plot(*zip(*pts, strict=True), marker="o",
-                label=f"{objects} objects/category" + (f", {steps:,} steps" if steps != 2400 else ""))
+                label=f"{objects} objects/category" + (f", {steps:,} steps" if steps != 2400 else "")
+                + (f" {EXTRA_DATA_ROWS[name]}" if name in EXTRA_DATA_ROWS else ""))
     ax.set(xlabel="training step", ylabel="unseen top-1 Acc30 (%), 25 templates",
            title="validation Acc30 vs steps")
     ax.grid(alpha=0.3)
@@ -97,7 +105,7 @@ def main() -> None:
     fig.savefig(HERE / "acc_vs_steps.png", dpi=110)
     # Table 1 (337 templates) against the steps, the 500-objects rows: the steps curve itself
     fig, ax = plt.subplots(figsize=(6, 4))
-    five = sorted((r for r in rows if r[1] == 500), key=lambda r: r[2])
+    five = sorted((r for r in rows if r[1] == 500 and r[0] not in EXTRA_DATA_ROWS), key=lambda r: r[2])
     for key, label in (("unseen_top1", "unseen top-1"), ("unseen_top5", "unseen top-5"),
                        ("novel_top1", "novel instances top-1")):
         ax.plot([r[2] for r in five], [r[4][key] for r in five], marker="o", label=label)
