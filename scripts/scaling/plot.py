@@ -64,7 +64,7 @@ def main() -> None:
         print(f"| {name} | {objects} | {steps} | {change} | {m['unseen_top1']:.1f} | {m['unseen_top3']:.1f} | "
               f"{m['unseen_top5']:.1f} | {m['unseen_median']:.1f} | {m['novel_top1']:.1f} |")
 
-    fig, ax = plt.subplots(figsize=(6, 4))
+    fig, ax = plt.subplots(figsize=(9, 4))
     same_steps = [r for r in rows if r[2] == 2400 and r[0] not in EXTRA_DATA_ROWS]
     xs = [r[1] for r in same_steps]
     for key, label in (("unseen_top1", "unseen top-1"), ("unseen_top5", "unseen top-5"),
@@ -81,7 +81,7 @@ def main() -> None:
     ax.set(xscale="log", xlabel="training objects per category (13 categories)",
            ylabel="Acc30 (%), 337 templates", title="Acc30 vs training objects (lines: 2,400 steps)")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.01, 0.5))
     fig.tight_layout()
     fig.savefig(HERE / "acc_vs_objects.png", dpi=110)
 
