@@ -109,6 +109,9 @@ class PairDataModule(pl.LightningDataModule):
             never touches the benchmark's unseen categories.
         hold_out_objects: how many objects of each held-out category ``held_out`` evaluates
             (the first ones of the train split; 5 x 5 pairs each).
+        hard_pair_min_deg / hard_pair_repeat: over-sample the training pairs whose relative
+            rotation is at least ``hard_pair_min_deg`` degrees (each appears
+            ``hard_pair_repeat`` times per epoch); None: every pair once.
     """
 
     def __init__(
@@ -129,6 +132,8 @@ class PairDataModule(pl.LightningDataModule):
         extra_train_roots: list[str] = [],  # noqa: B006 (jsonargparse)
         hold_out_categories: list[str] = [],  # noqa: B006 (jsonargparse)
         hold_out_objects: int = 50,
+        hard_pair_min_deg: float | None = None,
+        hard_pair_repeat: int = 2,
     ) -> None:
         super().__init__()
         # stored in checkpoints: `pose` reads the training image size from there
@@ -147,6 +152,11 @@ class PairDataModule(pl.LightningDataModule):
         if hold_out_objects < 1:
             raise ValueError(f"data.hold_out_objects {hold_out_objects}: at least 1")
         self.hold_out_objects = int(hold_out_objects)
+        if hard_pair_min_deg is not None and not 0 <= hard_pair_min_deg <= 180:
+            raise ValueError(f"data.hard_pair_min_deg {hard_pair_min_deg}: an angle in [0, 180] degrees")
+        if hard_pair_repeat < 1:
+            raise ValueError(f"data.hard_pair_repeat {hard_pair_repeat}: at least 1")
+        self.hard_pairs = {"hard_pair_min_deg": hard_pair_min_deg, "hard_pair_repeat": int(hard_pair_repeat)}
         self.batch_size = batch_size
         self.eval_batch_size = eval_batch_size
         self.num_workers = num_workers
@@ -275,7 +285,8 @@ class PairDataModule(pl.LightningDataModule):
                 )
 
     # ------------------------------------------------------------------ datasets and loaders
-    def _dataset(self, name: str, cls, objects: list[int] | None = None, query_images: bool = True):
+    def _dataset(self, name: str, cls, objects: list[int] | None = None, query_images: bool = True,
+                 **kwargs):
         return cls(
             self.splits[name],
             self.category_names,
@@ -284,6 +295,7 @@ class PairDataModule(pl.LightningDataModule):
             latents=self.latents.get(name),
             objects=objects,
             query_images=query_images,
+            **kwargs,
         )
 
     def _train_part(self, key: str) -> TrainPairDataset:
@@ -291,7 +303,7 @@ class PairDataModule(pl.LightningDataModule):
         # references alone augmented: the query's cached latent is the target, its pixels unused
         query_images = not (self.augment is not None and self.augment_sides == "reference"
                             and key in self.latents)
-        return self._dataset(key, TrainPairDataset, objects, query_images)
+        return self._dataset(key, TrainPairDataset, objects, query_images, **self.hard_pairs)
 
     def train_dataset(self) -> TrainPairDataset | ConcatDataset:
         """The training pairs: the train split, then those of every extra training root

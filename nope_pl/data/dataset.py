@@ -247,7 +247,20 @@ class _PairDataset(Dataset, ABC):
 
 
 class TrainPairDataset(_PairDataset):
-    """All ordered pairs of distinct views of each object (both directions): 90 per object."""
+    """All ordered pairs of distinct views of each object (both directions): 90 per object.
+
+    ``hard_pair_min_deg`` over-samples hard pairs: every pair whose relative rotation is at
+    least that many degrees appears ``hard_pair_repeat`` times (None: every pair once).
+    """
+
+    def __init__(self, *args, hard_pair_min_deg: float | None = None, hard_pair_repeat: int = 2,
+                 **kwargs) -> None:
+        if hard_pair_min_deg is not None and not 0 <= hard_pair_min_deg <= 180:
+            raise ValueError(f"hard_pair_min_deg {hard_pair_min_deg}: an angle in [0, 180] degrees")
+        if hard_pair_repeat < 1:
+            raise ValueError(f"hard_pair_repeat {hard_pair_repeat}: at least 1")
+        self.hard_pair_min_deg, self.hard_pair_repeat = hard_pair_min_deg, int(hard_pair_repeat)
+        super().__init__(*args, **kwargs)
 
     def _make_pairs(self) -> torch.Tensor:
         n_views = 2 * VIEWS_PER_KIND
@@ -255,7 +268,15 @@ class TrainPairDataset(_PairDataset):
         keep = v_a != v_b
         views = torch.stack([v_a[keep], v_b[keep]], dim=1)  # (90, 2)
         objects = self.objects.repeat_interleave(len(views))
-        return torch.cat([objects[:, None], views.repeat(len(self.objects), 1)], dim=1)
+        pairs = torch.cat([objects[:, None], views.repeat(len(self.objects), 1)], dim=1)
+        if self.hard_pair_min_deg is None or self.hard_pair_repeat == 1 or not len(pairs):
+            return pairs
+        from nope_pl.metrics.functional import geodesic_error_deg
+
+        R = self.split.T_cam_obj[:, :, :3, :3]
+        angle = geodesic_error_deg(R[pairs[:, 0], pairs[:, 2]], R[pairs[:, 0], pairs[:, 1]])
+        times = torch.where(angle >= self.hard_pair_min_deg, self.hard_pair_repeat, 1)
+        return pairs.repeat_interleave(times, dim=0)  # a repeated pair stays next to itself
 
 
 class EvalPairDataset(_PairDataset):

@@ -29,10 +29,12 @@ ROWS = {
     "objects500+steps2x": (500, 4800, "training objects 40 -> 500, steps x2"),
     "objects500+steps4x": (500, 9600, "training objects 40 -> 500, steps x4"),
     "objects500+mirrored": (500, 2400, "training objects 40 -> 500, + the mirror of each"),
+    "objects500+hardpairs": (500, 2400, "training objects 40 -> 500, pairs >= 120 deg twice"),
 }
 #: rows that add data of another kind than more rendered objects: a marker of their own, off
 #: the objects and steps curves
-EXTRA_DATA_ROWS = {"objects500+mirrored": "+ mirrored objects"}
+EXTRA_DATA_ROWS = {"objects500+mirrored": "+ mirrored objects",
+                   "objects500+hardpairs": "hard pairs twice"}
 #: validations whose metrics.csv rows were lost, recovered elsewhere: steps2x (a second process
 #: started on the run by a script error reset the file at step 3,875) from its best.ckpt
 #: callback state; steps4x (every resume reset the file, fixed since: MetricsHistory) from the

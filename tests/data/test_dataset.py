@@ -20,6 +20,34 @@ def test_train_pairs_are_all_ordered_view_pairs_in_both_directions(fake_dataset)
     assert all(a != b for _, a, b in pairs)
 
 
+def test_hard_pairs_are_the_large_rotations_repeated(fake_dataset):
+    split = read_split(fake_dataset, "train")
+    plain = TrainPairDataset(split, split.category_names, serve_images=False)._pairs
+    hard = TrainPairDataset(split, split.category_names, serve_images=False,
+                            hard_pair_min_deg=120, hard_pair_repeat=3)._pairs
+
+    def angle_deg(obj, a, b):  # the relative rotation's angle, written out: trace = 1 + 2 cos
+        R = split.T_cam_obj[obj, b, :3, :3] @ split.T_cam_obj[obj, a, :3, :3].T
+        return float(np.degrees(np.arccos(np.clip((float(torch.trace(R)) - 1) / 2, -1, 1))))
+
+    large = [tuple(p.tolist()) for p in plain if angle_deg(*p.tolist()) >= 120]
+    assert 0 < len(large) < len(plain)
+    assert len(hard) == len(plain) + 2 * len(large)
+    counts = {}
+    for p in hard.tolist():
+        counts[tuple(p)] = counts.get(tuple(p), 0) + 1
+    assert all(counts[p] == (3 if p in set(large) else 1) for p in map(tuple, plain.tolist()))
+    # None or a repeat of 1: the plain protocol
+    same = TrainPairDataset(split, split.category_names, serve_images=False,
+                            hard_pair_min_deg=120, hard_pair_repeat=1)._pairs
+    assert torch.equal(same, plain)
+    with pytest.raises(ValueError, match="hard_pair_min_deg 200"):
+        TrainPairDataset(split, split.category_names, serve_images=False, hard_pair_min_deg=200)
+    with pytest.raises(ValueError, match="hard_pair_repeat 0"):
+        TrainPairDataset(split, split.category_names, serve_images=False, hard_pair_min_deg=90,
+                         hard_pair_repeat=0)
+
+
 def test_eval_pairs_follow_the_paper_protocol_grouped_by_reference(fake_dataset):
     split = read_split(fake_dataset, "unseen")
     ds = EvalPairDataset(split, split.category_names, serve_images=False)

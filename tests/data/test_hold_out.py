@@ -115,3 +115,16 @@ def test_nope_validates_on_the_held_out_categories(three_categories, tmp_path):
     assert "val/held_out/loss" in trainer.callback_metrics
     per_split = model.last_val_results["benchmark"]
     assert "held_out" in per_split, per_split.keys()
+
+
+def test_hard_pairs_reach_the_training_pairs_and_bad_values_name_the_option(three_categories):
+    dm = PairDataModule(root=str(three_categories), image_size=16, serve_images=False,
+                        hold_out_categories=["chair"], hard_pair_min_deg=90, hard_pair_repeat=2)
+    dm.setup("fit")
+    train = dm.train_dataset()
+    assert len(train) > 6 * 90 and train.hard_pair_min_deg == 90
+    assert len(dm.eval_dataset(HELD_OUT)) == 3 * 25  # evaluation pairs are never repeated
+    with pytest.raises(ValueError, match="data.hard_pair_min_deg -5"):
+        PairDataModule(root=str(three_categories), hard_pair_min_deg=-5)
+    with pytest.raises(ValueError, match="data.hard_pair_repeat 0"):
+        PairDataModule(root=str(three_categories), hard_pair_min_deg=90, hard_pair_repeat=0)
