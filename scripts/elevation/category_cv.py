@@ -33,11 +33,17 @@ from nope_pl.render import TRAIN_CATEGORIES, UNSEEN_CATEGORIES
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def folds(n: int, categories: str = "protocol") -> list[list[str]]:
+def folds(n: int, categories: str = "protocol", seed: int | None = None) -> list[list[str]]:
     """The training categories dealt round-robin into ``n`` folds (fixed, not tuned):
     ``protocol`` the paper's 13, ``all`` the 23 of a recipe trained on every category
-    (``configs/elevation/general.yaml``: the unseen categories' TRAINING instances)."""
+    (``configs/elevation/general.yaml``: the unseen categories' TRAINING instances). With
+    ``seed`` the categories are shuffled by it first: other folds, to confirm a result on
+    groupings not looked at before."""
+    import random
+
     cats = list(TRAIN_CATEGORIES) + (list(UNSEEN_CATEGORIES) if categories == "all" else [])
+    if seed is not None:
+        random.Random(seed).shuffle(cats)
     return [cats[k::n] for k in range(n)]
 
 
@@ -138,10 +144,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--categories", choices=["protocol", "all"], default="protocol",
                         help="the categories dealt into folds: the 13 training ones (protocol) or "
                         "all 23 (a recipe trained on every category, e.g. the general head)")
+    parser.add_argument("--fold-seed", type=int, default=None,
+                        help="shuffle the categories with this seed before dealing them (other "
+                        "folds; default: the fixed round-robin folds)")
     parser.add_argument("--out", default=str(ROOT / "docs" / "results" / "elevation_cv"))
     parser.add_argument("--python", default=sys.executable)
     a = parser.parse_args(argv)
-    rows = [run_fold(a.name, a.config, k, cats, a.python) for k, cats in enumerate(folds(a.folds, a.categories))]
+    rows = [run_fold(a.name, a.config, k, cats, a.python) for k, cats in enumerate(folds(a.folds, a.categories, a.fold_seed))]
     mean = {key: round(sum(r[key] for r in rows) / len(rows), 2)
             for key in ("held_out_mae_deg", "held_out_within10_pct", "novel_instances_mae_deg",
                         "held_out_mean_std_deg", "held_out_rms_error_over_std",
@@ -150,7 +159,7 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / f"{a.name}.json").write_text(json.dumps(
-        {"recipe": a.name, "configs": a.config, "categories": a.categories, "folds": rows, "mean": mean}, indent=2) + "\n")
+        {"recipe": a.name, "configs": a.config, "categories": a.categories, "fold_seed": a.fold_seed, "folds": rows, "mean": mean}, indent=2) + "\n")
     lines = [f"# Elevation head `{a.name}`: categories held out, {a.folds} folds", "",
              "configs: " + " + ".join(f"`{c}`" for c in a.config), "",
              "| fold | held-out categories | held-out MAE (deg) | within 10 deg (%) | novel instances MAE "
