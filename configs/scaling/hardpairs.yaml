@@ -1,4 +1,4 @@
-# base: configs/quickstart.yaml (+ configs/scaling/objects500.yaml)
+# base: configs/quickstart.yaml + configs/scaling/objects500.yaml
 # Scaling study row (docs/results.md, "Scaling study"): harder pairs over-sampled. Every
 # training pair whose relative rotation is 120 degrees or more (36 % of the pairs of random
 # upper-hemisphere views) appears twice per epoch, so that they make about half of what the
