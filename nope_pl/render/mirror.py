@@ -29,14 +29,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import shutil
 from pathlib import Path
 
 import cv2
 import numpy as np
 
-from nope_pl.atomic import atomic_write_json, atomic_write_text
+from nope_pl.atomic import atomic_directory, atomic_write_json, atomic_write_text
 from nope_pl.data.format import (
     MANIFEST_NAME,
     METADATA_NAME,
@@ -48,6 +47,7 @@ from nope_pl.data.format import (
 )
 from nope_pl.errors import NopeError
 from nope_pl.progress import progress_iter
+from nope_pl.render.dataset import _recorded_obj_id
 
 __all__ = [
     "CAMERA_FLIP",
@@ -119,11 +119,10 @@ def _read_records(split_dir: Path) -> list[dict]:
 
 
 def _mirror_object(src: Path, dst: Path, record: dict) -> None:
-    """One object folder, written to a temporary folder and renamed into place."""
-    tmp = dst.with_name(f".tmp-{dst.name}-{os.getpid()}")
-    shutil.rmtree(tmp, ignore_errors=True)
-    tmp.mkdir(parents=True)
-    try:
+    """One object folder, filled in a temporary folder that then takes the place of ``dst``
+    (:func:`~nope_pl.atomic.atomic_directory`: an incomplete ``dst`` is replaced, a failure
+    leaves no temporary)."""
+    with atomic_directory(dst) as tmp:
         width = None
         for v in range(2 * VIEWS_PER_KIND):
             path = src / view_file_name(v)
@@ -143,16 +142,6 @@ def _mirror_object(src: Path, dst: Path, record: dict) -> None:
                  query=mirror_pose(query).astype(query.dtype),
                  K=mirror_intrinsics(K, width).astype(K.dtype))
         (tmp / RECORD_NAME).write_text(json.dumps(record, indent=1))
-        os.replace(tmp, dst)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)  # a failed object leaves no temporary behind
-
-
-def _done(dst: Path, obj_id: str) -> bool:
-    try:
-        return json.loads((dst / RECORD_NAME).read_text()).get("obj_id") == obj_id
-    except (OSError, json.JSONDecodeError):
-        return False
 
 
 def mirror_split(src_split: str | Path, dst_split: str | Path, progress: bool = True) -> int:
@@ -160,8 +149,13 @@ def mirror_split(src_split: str | Path, dst_split: str | Path, progress: bool = 
     src_split, dst_split = Path(src_split), Path(dst_split)
     records = _read_records(src_split)
     mirrored = [mirror_record(r) for r in records]
-    (dst_split / "images").mkdir(parents=True, exist_ok=True)
-    todo = [i for i, r in enumerate(mirrored) if not _done(object_dir(dst_split, i), r["obj_id"])]
+    images = dst_split / "images"
+    images.mkdir(parents=True, exist_ok=True)
+    for pattern in (".*.tmp-*", ".*.old-*"):  # left by a killed run (a finished one leaves none)
+        for stale in images.glob(pattern):
+            shutil.rmtree(stale, ignore_errors=True)
+    todo = [i for i, r in enumerate(mirrored)
+            if _recorded_obj_id(object_dir(dst_split, i)) != r["obj_id"]]
     items = progress_iter(todo, desc=f"mirror {src_split.name}", unit="obj") if progress else todo
     for i in items:
         src = object_dir(src_split, i)

@@ -170,6 +170,11 @@ def test_a_mirrored_dataset_is_a_valid_training_set_of_the_mirrored_objects(sour
     shutil.rmtree(object_dir(dst.root, 2))
     assert mirror_dataset(source, out, ["train"], progress=False) == {"train": 1}
     assert check_dataset(out) == []
+    # a killed run: an object folder without its record, and a temporary left behind
+    (object_dir(dst.root, 1) / "record.json").unlink()
+    (dst.root / "images" / ".000003.tmp-99999").mkdir()
+    assert mirror_dataset(source, out, ["train"], progress=False) == {"train": 1}
+    assert check_dataset(out) == []
 
 
 @needs_gl
