@@ -54,6 +54,7 @@ __all__ = [
     "MIRROR_SUFFIX",
     "OBJECT_MIRROR",
     "MirrorError",
+    "mirror_axis",
     "main",
     "mirror_dataset",
     "mirror_pose",
@@ -91,6 +92,11 @@ def mirror_intrinsics(K: np.ndarray, width: int) -> np.ndarray:
     return K
 
 
+def mirror_axis(axis) -> tuple[float, float, float]:
+    """A direction of the object frame (a symmetry axis) in the mirrored object's frame."""
+    return tuple(float(a) + 0.0 for a in OBJECT_MIRROR @ np.asarray(axis, dtype=np.float64))  # no -0.0
+
+
 def mirror_record(record: dict) -> dict:
     """The object record of the mirrored object: id, mesh source and symmetry axis reflected."""
     out = dict(record)
@@ -99,8 +105,7 @@ def mirror_record(record: dict) -> dict:
         out["mesh_source"] = {"kind": "mirror", "of": record["mesh_source"]}
     symmetry = record.get("symmetry")
     if symmetry and symmetry.get("axis") is not None:
-        axis = OBJECT_MIRROR @ np.asarray(symmetry["axis"], dtype=np.float64)
-        out["symmetry"] = {**symmetry, "axis": [float(a) + 0.0 for a in axis]}
+        out["symmetry"] = {**symmetry, "axis": list(mirror_axis(symmetry["axis"]))}
     return out
 
 

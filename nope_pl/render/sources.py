@@ -103,7 +103,7 @@ def build_mesh(mesh_source: dict) -> tuple[trimesh.Trimesh, Symmetry | None]:
 
         return composite_object(int(mesh_source["seed"])), Symmetry()
     if kind == "mirror":  # `python -m nope_pl mirror`: the inner source reflected across x-z
-        from nope_pl.render.mirror import OBJECT_MIRROR
+        from nope_pl.render.mirror import OBJECT_MIRROR, mirror_axis
 
         mesh, symmetry = build_mesh(mesh_source["of"])
         mesh = mesh.copy()
@@ -111,8 +111,7 @@ def build_mesh(mesh_source: dict) -> tuple[trimesh.Trimesh, Symmetry | None]:
         M[:3, :3] = OBJECT_MIRROR
         mesh.apply_transform(M)  # trimesh re-orders the faces: the winding stays outward
         if symmetry is not None:
-            axis = OBJECT_MIRROR @ np.asarray(symmetry.axis, dtype=np.float64)
-            symmetry = Symmetry(symmetry.kind, tuple(float(a) + 0.0 for a in axis), symmetry.order)
+            symmetry = Symmetry(symmetry.kind, mirror_axis(symmetry.axis), symmetry.order)
         return mesh, symmetry
     if kind == "file":
         mesh = load_mesh_file(mesh_source["path"], mesh_source.get("up_axis", "z"))
