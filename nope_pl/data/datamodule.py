@@ -18,6 +18,7 @@ from nope_pl.data.dataset import (
     EvalPairDataset,
     SplitIndex,
     TrainPairDataset,
+    check_hard_pairs,
     read_split,
     split_exists,
 )
@@ -152,10 +153,7 @@ class PairDataModule(pl.LightningDataModule):
         if hold_out_objects < 1:
             raise ValueError(f"data.hold_out_objects {hold_out_objects}: at least 1")
         self.hold_out_objects = int(hold_out_objects)
-        if hard_pair_min_deg is not None and not 0 <= hard_pair_min_deg <= 180:
-            raise ValueError(f"data.hard_pair_min_deg {hard_pair_min_deg}: an angle in [0, 180] degrees")
-        if hard_pair_repeat < 1:
-            raise ValueError(f"data.hard_pair_repeat {hard_pair_repeat}: at least 1")
+        check_hard_pairs(hard_pair_min_deg, hard_pair_repeat, prefix="data.")  # before setup
         self.hard_pairs = {"hard_pair_min_deg": hard_pair_min_deg, "hard_pair_repeat": int(hard_pair_repeat)}
         self.batch_size = batch_size
         self.eval_batch_size = eval_batch_size

@@ -246,6 +246,14 @@ class _PairDataset(Dataset, ABC):
         )
 
 
+def check_hard_pairs(min_deg: float | None, repeat: int, prefix: str = "") -> None:
+    """ValueError naming ``prefix + option`` for a bad hard-pair setting (see TrainPairDataset)."""
+    if min_deg is not None and not 0 <= min_deg <= 180:
+        raise ValueError(f"{prefix}hard_pair_min_deg {min_deg}: an angle in [0, 180] degrees")
+    if repeat < 1:
+        raise ValueError(f"{prefix}hard_pair_repeat {repeat}: at least 1")
+
+
 class TrainPairDataset(_PairDataset):
     """All ordered pairs of distinct views of each object (both directions): 90 per object.
 
@@ -255,10 +263,7 @@ class TrainPairDataset(_PairDataset):
 
     def __init__(self, *args, hard_pair_min_deg: float | None = None, hard_pair_repeat: int = 2,
                  **kwargs) -> None:
-        if hard_pair_min_deg is not None and not 0 <= hard_pair_min_deg <= 180:
-            raise ValueError(f"hard_pair_min_deg {hard_pair_min_deg}: an angle in [0, 180] degrees")
-        if hard_pair_repeat < 1:
-            raise ValueError(f"hard_pair_repeat {hard_pair_repeat}: at least 1")
+        check_hard_pairs(hard_pair_min_deg, hard_pair_repeat)
         self.hard_pair_min_deg, self.hard_pair_repeat = hard_pair_min_deg, int(hard_pair_repeat)
         super().__init__(*args, **kwargs)
 
