@@ -171,6 +171,7 @@ class PairDataModule(pl.LightningDataModule):
         self.extra_train_roots = [Path(r) for r in extra_train_roots]
         self.splits: dict[str, SplitIndex] = {}
         self.latents: dict[str, torch.Tensor] = {}
+        self.mirror_latents: dict[str, torch.Tensor] = {}  # attach_latents(mirrored=True)
         self.category_names: list[str] = []
 
     # ------------------------------------------------------------------ preparation
@@ -260,27 +261,32 @@ class PairDataModule(pl.LightningDataModule):
         return self.splits[split].category_names
 
     def attach_latents(
-        self, encoder: ImageEncoder, device: torch.device | str = "cpu", batch_size: int = 64
+        self, encoder: ImageEncoder, device: torch.device | str = "cpu", batch_size: int = 64,
+        mirrored: bool = False,
     ) -> None:
         """Encode (or load from the cache) every view of every split; batches then carry latents.
 
+        ``mirrored`` also attaches the latents of every view flipped left-right (batches carry
+        ``ref_latent_mirror``), for an elevation head read with the mirror average.
         Under DDP rank 0 encodes and writes the cache while the other ranks wait, then all load.
         """
         trainer = self.trainer
+        kinds = [(self.latents, False)] + ([(self.mirror_latents, True)] if mirrored else [])
         for name, split in self.splits.items():
-            if name in self.latents:
-                continue
-            is_zero = trainer is None or trainer.is_global_zero
-            if is_zero:
-                self.latents[name] = self.latent_cache.get_or_compute(
-                    split, encoder, self.image_size, batch_size, device
-                )
-            if trainer is not None:
-                trainer.strategy.barrier("latent_cache")
-            if not is_zero:
-                self.latents[name] = self.latent_cache.load(
-                    self.latent_cache.path_for(split, encoder, self.image_size)
-                )
+            for store, flip in kinds:
+                if name in store:
+                    continue
+                is_zero = trainer is None or trainer.is_global_zero
+                if is_zero:
+                    store[name] = self.latent_cache.get_or_compute(
+                        split, encoder, self.image_size, batch_size, device, mirrored=flip
+                    )
+                if trainer is not None:
+                    trainer.strategy.barrier("latent_cache")
+                if not is_zero:
+                    store[name] = self.latent_cache.load(
+                        self.latent_cache.path_for(split, encoder, self.image_size, flip)
+                    )
 
     # ------------------------------------------------------------------ datasets and loaders
     def _dataset(self, name: str, cls, objects: list[int] | None = None, query_images: bool = True,
@@ -291,6 +297,7 @@ class PairDataModule(pl.LightningDataModule):
             image_size=self.image_size,
             serve_images=self.serve_images or name not in self.latents,
             latents=self.latents.get(name),
+            mirror_latents=self.mirror_latents.get(name),
             objects=objects,
             query_images=query_images,
             **kwargs,
@@ -363,6 +370,7 @@ class PairDataModule(pl.LightningDataModule):
         training = trainer is not None and trainer.training
         if self.augment is not None and training:
             batch.ref_image, batch.ref_latent = self.augment(batch.ref_image), None
+            batch.ref_latent_mirror = None
             if self.augment_sides == "both":
                 batch.query_image, batch.query_latent = self.augment(batch.query_image), None
         return batch

@@ -187,6 +187,7 @@ class _PairDataset(Dataset, ABC):
         latents: torch.Tensor | None = None,
         objects: Sequence[int] | None = None,
         query_images: bool = True,
+        mirror_latents: torch.Tensor | None = None,
     ) -> None:
         self.split = split
         self.category_names = list(category_names)
@@ -200,6 +201,7 @@ class _PairDataset(Dataset, ABC):
             raise ValueError("query_images=False needs the query latents (latents=...)")
         self.query_images = query_images
         self.latents = latents  # (O, 10, c, h, w) or None
+        self.mirror_latents = mirror_latents  # the same of the views flipped left-right, or None
         # positions in the split of the objects whose pairs this dataset holds (default: all)
         self.objects = (torch.arange(len(split)) if objects is None
                         else torch.as_tensor(list(objects), dtype=torch.long))
@@ -243,6 +245,8 @@ class _PairDataset(Dataset, ABC):
             symmetry_order=torch.tensor(sym.order),
             ref_latent=None if self.latents is None else self.latents[obj, v_ref].float(),
             query_latent=None if self.latents is None else self.latents[obj, v_query].float(),
+            ref_latent_mirror=(None if self.mirror_latents is None
+                               else self.mirror_latents[obj, v_ref].float()),
         )
 
 

@@ -64,8 +64,10 @@ def encode_split(
     batch_size: int = 64,
     device: torch.device | str = "cpu",
     dtype: torch.dtype = torch.float32,
+    mirrored: bool = False,
 ) -> torch.Tensor:
-    """(O, 10, c, h, w) latents of every view of every object of ``split``."""
+    """(O, 10, c, h, w) latents of every view of every object of ``split`` (``mirrored``: of
+    every view flipped left-right, what an elevation head read with the mirror average needs)."""
     paths = [
         view_image_path(split.root, r.idx, v)
         for r in split.records
@@ -77,13 +79,16 @@ def encode_split(
         images = torch.stack(
             [rgba_to_tensors(load_rgba(p, image_size))[0] for p in paths[start : start + batch_size]]
         )
+        if mirrored:
+            images = images.flip(-1)
         chunks.append(encoder.encode(images.to(device)).to("cpu", dtype))
     latents = torch.cat(chunks)
     return latents.reshape(len(split), 2 * VIEWS_PER_KIND, *latents.shape[1:])
 
 
 class LatentCache:
-    """Latents of whole splits stored as ``<cache_dir>/<split>-<key>.pt``."""
+    """Latents of whole splits stored as ``<cache_dir>/<split>-<key>.pt`` (views flipped
+    left-right: ``<split>-mirror-<key>.pt``)."""
 
     def __init__(self, cache_dir: str | Path, dtype: torch.dtype = torch.float32) -> None:
         self.cache_dir = Path(cache_dir)
@@ -92,14 +97,16 @@ class LatentCache:
         self.misses = 0
         self._fingerprints: dict[Path, str] = {}
 
-    def path_for(self, split: SplitIndex, encoder: ImageEncoder, image_size: int | None) -> Path:
+    def path_for(self, split: SplitIndex, encoder: ImageEncoder, image_size: int | None,
+                 mirrored: bool = False) -> Path:
         if split.root not in self._fingerprints:
             self._fingerprints[split.root] = dataset_fingerprint(split)
+        flip = "|mirror" if mirrored else ""
         key = hashlib.blake2b(
-            f"{self._fingerprints[split.root]}|{encoder.fingerprint}|{image_size}|{self.dtype}".encode(),
+            f"{self._fingerprints[split.root]}|{encoder.fingerprint}|{image_size}|{self.dtype}{flip}".encode(),
             digest_size=8,
         ).hexdigest()
-        return self.cache_dir / f"{split.name}-{key}.pt"
+        return self.cache_dir / f"{split.name}-{'mirror-' if mirrored else ''}{key}.pt"
 
     def load(self, path: Path) -> torch.Tensor:
         return torch.load(path, map_location="cpu", mmap=True, weights_only=True)
@@ -111,15 +118,16 @@ class LatentCache:
         image_size: int | None,
         batch_size: int = 64,
         device: torch.device | str = "cpu",
+        mirrored: bool = False,
     ) -> torch.Tensor:
-        path = self.path_for(split, encoder, image_size)
+        path = self.path_for(split, encoder, image_size, mirrored)
         if path.is_file():
             self.hits += 1
             log.info("latent cache hit: %s", path)
             return self.load(path)
         self.misses += 1
         log.info("latent cache miss: encoding split %s -> %s", split.name, path)
-        latents = encode_split(split, encoder, image_size, batch_size, device, self.dtype)
+        latents = encode_split(split, encoder, image_size, batch_size, device, self.dtype, mirrored)
         self.cache_dir.mkdir(parents=True, exist_ok=True)
         with atomic_path(path) as tmp:  # an interrupted run never leaves a truncated cache file
             torch.save(latents, tmp)
@@ -127,6 +135,6 @@ class LatentCache:
         atomic_write_json(path.with_suffix(".json"), {
             "split": split.name, "dataset_fingerprint": self._fingerprints[split.root],
             "encoder": encoder.fingerprint, "image_size": image_size, "dtype": str(self.dtype),
-            "shape": list(latents.shape),
+            "shape": list(latents.shape), "mirrored": mirrored,
         })
         return latents

@@ -239,10 +239,14 @@ class NopePoseEstimator:
         elif ref_polar_deg is not None:
             elevation = {"source": "given", "elevation_deg": 90.0 - float(ref_polar_deg)}
         elif estimate_elevation and self.elevation_head is not None:
-            est = self.elevation_head.estimate(ref_latent.float())
+            mirrored = self.elevation_head.config.mirror_average
+            # a head read with the mirror average also sees the reference flipped left-right
+            mirror_latent = self.encode(reference.image.flip(-1)).float() if mirrored else None
+            est = self.elevation_head.estimate(ref_latent.float(), mirror_latent)
             ref_polar_deg = round(float(est.polar_deg[0]), 1)
             elevation = {"source": "estimated", "elevation_deg": round(float(est.elevation_deg[0]), 2),
-                         "std_deg": round(float(est.std_deg[0]), 2), "head": self.elevation_head_name}
+                         "std_deg": round(float(est.std_deg[0]), 2), "head": self.elevation_head_name,
+                         "read": "view_and_mirror" if mirrored else "view"}
             if estimated_setting == "reference_frame_marginal":
                 elevations, log_weight = est.hypotheses()
                 polars = [round(90.0 - float(e), 1) for e in elevations[0]]

@@ -88,7 +88,9 @@ class ElevationModule(ReferencesFrozenEncoder, ResumableRngState, pl.LightningMo
 
     def validation_step(self, batch: PairBatch, batch_idx: int, dataloader_idx: int = 0) -> None:
         latents, labels = self._views(batch)
-        est = self.head.estimate(latents)
+        # one view each (the mirror average, when the head is read with it, is measured by
+        # scripts/elevation/category_cv.py: the cached latents have no flipped views)
+        est = self.head.estimate_from_prob(self.head.probabilities(latents))
         split = self.trainer.datamodule.eval_splits[dataloader_idx]
         self._val_errors.setdefault(split, []).append((est.elevation_deg - labels).abs().cpu())
 

@@ -174,7 +174,13 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
         if self.use_latent_cache and dm is not None and hasattr(dm, "attach_latents"):
             device = self.trainer.strategy.root_device
             self.encoder.to(device)
-            dm.attach_latents(self.encoder, device=device)
+            dm.attach_latents(self.encoder, device=device, mirrored=self._reads_mirror(stage))
+
+    def _reads_mirror(self, stage: str) -> bool:
+        """Whether this stage estimates reference elevations with a head read with the mirror
+        average (then the references flipped left-right are encoded too)."""
+        estimates = stage in ("test", "predict") and any(s in _ESTIMATED for s in self.test_settings)
+        return estimates and self.elevation_head.config.mirror_average
 
     def latents(self, batch: PairBatch) -> tuple[torch.Tensor, torch.Tensor]:
         """(B, c, h, w) reference and query latents: cached ones, else encoded now."""
@@ -230,7 +236,7 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
         (``reference_frame_hint`` takes each reference's true elevation as the hint,
         ``reference_frame_estimated`` the elevation head's estimate from ``ref_latent``)."""
         if setting == "reference_frame_estimated":
-            polar = self.estimate_elevation(ref_latent).polar_deg
+            polar = self.estimate_elevation(ref_latent, self.reference_mirror_latent(batch)).polar_deg
             polar = (polar * 10).round() / 10  # 0.1 degree: identical references share templates
             return templates_for("reference_frame_hint", level, polar_deg=polar.tolist(),
                                  batch_size=len(batch), dtype=batch.R_ref.dtype)
@@ -246,12 +252,26 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
             self.__dict__["_elevation_head"] = head
         return self.__dict__.get("_elevation_head")
 
-    def estimate_elevation(self, latent: torch.Tensor):
-        """(B, c, h, w) latents -> :class:`~nope_pl.models.elevation.ElevationEstimate`."""
+    def estimate_elevation(self, latent: torch.Tensor, mirror_latent: torch.Tensor | None = None):
+        """(B, c, h, w) latents (and, for a head read with the mirror average, the latents of
+        the images flipped left-right) -> :class:`~nope_pl.models.elevation.ElevationEstimate`."""
         head = self.elevation_head
         if head is None:
             raise ValueError("no elevation_head: give one to estimate the reference elevation")
-        return head.to(latent.device).estimate(latent.float())
+        mirror = None if mirror_latent is None else mirror_latent.float()
+        return head.to(latent.device).estimate(latent.float(), mirror)
+
+    def reference_mirror_latent(self, batch: PairBatch) -> torch.Tensor | None:
+        """The latents of the batch's references flipped left-right when the elevation head is
+        read with the mirror average (cached, else encoded from the served images), else None."""
+        if not self.elevation_head.config.mirror_average:
+            return None
+        if batch.ref_latent_mirror is not None:
+            return batch.ref_latent_mirror
+        if batch.ref_image is None:
+            raise ValueError("the elevation head is read with the mirror average: the batch needs "
+                             "the reference images or their flipped latents (attach_latents(mirrored=True))")
+        return self.encoder.encode(batch.ref_image.flip(-1))
 
     def reference_banks(
         self, batch: PairBatch, ref_latent: torch.Tensor, setting: str
@@ -277,7 +297,8 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
             )
 
         if setting == "reference_frame_marginal":
-            elevations, log_weight = self.estimate_elevation(ref_latent).hypotheses(
+            elevations, log_weight = self.estimate_elevation(
+                ref_latent, self.reference_mirror_latent(batch)).hypotheses(
                 self.elevation_std_scale)
             polar = ((90.0 - elevations) * 10).round() / 10  # (B, 3), 0.1 degree as above
             result = ([banks_of(templates_for("reference_frame_hint", level, polar_deg=polar[:, h].tolist(),

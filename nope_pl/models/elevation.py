@@ -49,11 +49,20 @@ def resolve_head_path(name_or_path: str | Path) -> Path:
 
 @dataclass
 class ElevationConfig:
+    """The head's architecture and how it is read.
+
+    ``mirror_average``: the estimate is read from the view AND its left-right flip (an exact
+    view of the mirrored object at the same elevation), averaging the two predicted
+    distributions; training is unchanged. Callers then pass the flipped image's latent to
+    :meth:`ElevationHead.estimate` (measured: docs/results.md, "Reading the head with the mirror").
+    """
+
     latent_channels: int = 4
     width: int = 64
     bins: int = 18  # over [0, 90] degrees: 5-degree bins
     max_deg: float = 90.0
     target_sigma_deg: float = 5.0  # soft-target width
+    mirror_average: bool = False
 
 
 @dataclass
@@ -129,8 +138,28 @@ class ElevationHead(nn.Module):
         return -(self.soft_targets(elevation_deg) * logp).sum(-1).mean()
 
     @torch.no_grad()
-    def estimate(self, latent: Tensor) -> ElevationEstimate:
-        return self.estimate_from_prob(torch.softmax(self(latent).float(), -1))
+    def probabilities(self, latent: Tensor) -> Tensor:
+        """(B, c, h, w) latents -> (B, bins) the predicted distribution of ONE view each."""
+        return torch.softmax(self(latent).float(), -1)
+
+    @torch.no_grad()
+    def estimate(self, latent: Tensor, mirror_latent: Tensor | None = None) -> ElevationEstimate:
+        """The estimate for each image, as this head is read.
+
+        Args:
+            latent: (B, c, h, w) the images' latents.
+            mirror_latent: (B, c, h, w) the latents of the same images flipped left-right; the
+                two distributions are then averaged. Required when ``config.mirror_average``.
+        """
+        if mirror_latent is None:
+            if self.config.mirror_average:
+                raise ValueError("this elevation head is read with the mirror average: give "
+                                 "mirror_latent, the latents of the images flipped left-right")
+            return self.estimate_from_prob(self.probabilities(latent))
+        if mirror_latent.shape != latent.shape:
+            raise ValueError(f"mirror_latent {tuple(mirror_latent.shape)}: expected the shape of "
+                             f"latent {tuple(latent.shape)}")
+        return self.estimate_from_prob((self.probabilities(latent) + self.probabilities(mirror_latent)) / 2)
 
     def estimate_from_prob(self, prob: Tensor) -> ElevationEstimate:
         """(B, bins) a distribution over the bins -> its mean and standard deviation."""

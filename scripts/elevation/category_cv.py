@@ -114,7 +114,7 @@ def calibration(run: Path, held_out: list[str]) -> dict[str, float]:
                           .reshape(-1, 3, 3).float())
     head, _ = load_head(run / "elevation_head", encoder.fingerprint)
     with torch.no_grad():
-        est = head.eval().estimate(latents)
+        est = head.eval().estimate_from_prob(head.probabilities(latents))
         # the same views flipped left-right (an exact view of the mirrored object, at the same
         # elevation): the estimate averaged over both, a candidate test-time rule
         split = dm.splits[dm.train_split]
@@ -122,8 +122,9 @@ def calibration(run: Path, held_out: list[str]) -> dict[str, float]:
             rgba_to_tensors(load_rgba(view_image_path(split.root, split.records[int(o)].idx, v),
                                       data.get("image_size", 64)))[0]
             for o in objects for v in range(2 * VIEWS_PER_KIND)])
-        est_mirror = head.estimate(torch.cat([encoder.encode(c.flip(-1)) for c in images.split(256)]))
-        est_both = head.estimate_from_prob((est.prob + est_mirror.prob) / 2)
+        mirror = torch.cat([encoder.encode(c.flip(-1)) for c in images.split(256)])
+        est_mirror = head.estimate_from_prob(head.probabilities(mirror))
+        est_both = head.estimate(latents, mirror)
     err = est.elevation_deg - truth
     z = err / est.std_deg.clamp_min(1e-3)
     return {

@@ -22,15 +22,17 @@ if [ ! -f nope_pl/assets/models/nope_protocol/table1.md ]; then
     --notes "The paper's protocol: trained on the 13 training categories only; its unseen figures are on categories it never saw."
 fi
 
-# 2. The elevation heads: `protocol` (13 training categories + 2,000 random composites) and
-#    `general` (all 23 categories + the composites), each chosen by the cross-validation over
-#    held-out categories (docs/results.md, "Choosing a head for new categories").
+# 2. The elevation heads: `protocol` (13 training categories + 2,000 random composites, 3,000
+#    steps, read with the mirror average) and `general` (all 23 categories + the composites),
+#    each chosen by the cross-validation over held-out categories (docs/results.md, "Choosing a
+#    head for new categories").
 [ -f data/composite_train/train/metaData_shapeNet.json ] || "$PY" -m nope_pl render --source composite \
   --out data/composite_train --train 2000 --splits train --train-categories all --image-size 64
 [ -f nope_pl/assets/elevation/nope_small_kl_protocol.safetensors ] || {
   "$PY" -m nope_pl fit --config configs/elevation/protocol.yaml \
-    --config configs/elevation/protocol_objects500.yaml --config configs/elevation/protocol_composites.yaml
-  run=$(ls -td runs/elevation_composites/protocol/version_* | head -1)
+    --config configs/elevation/protocol_objects500.yaml --config configs/elevation/protocol_composites.yaml \
+    --config configs/elevation/protocol_composites_steps2x.yaml --config configs/elevation/read_mirror_average.yaml
+  run=$(ls -td runs/elevation_composites_steps2x/protocol/version_* | head -1)
   cp "$run/elevation_head.safetensors" nope_pl/assets/elevation/nope_small_kl_protocol.safetensors
   cp "$run/elevation_head.json" nope_pl/assets/elevation/nope_small_kl_protocol.json
 }

@@ -79,3 +79,47 @@ def test_reference_polar_angle_of_look_at_cameras():
     C = camera_position_from_spherical(torch.tensor([0.3, 2.0, 4.0]), torch.deg2rad(polar), 2.0)
     R = look_at(C)[:, :3, :3]
     torch.testing.assert_close(camera_polar_deg(R), polar, atol=1e-3, rtol=0)
+
+
+def test_nothing_known_reads_a_mirror_head_with_the_flipped_references(fake_dataset, tmp_path):
+    """An elevation head read with the mirror average (ElevationConfig.mirror_average): ``test``
+    attaches the latents of every view flipped left-right, and the reference elevation used by
+    ``reference_frame_estimated`` is the head's distribution averaged over the reference and
+    its flip, computed here by hand from freshly encoded images."""
+    from nope_pl.data.dataset import load_rgba, rgba_to_tensors, view_image_path
+    from nope_pl.models.elevation import ElevationConfig, ElevationHead, save_head
+
+    ae = write_tiny_autoencoder(tmp_path / "ae")
+    model = NopeModule(unet=tiny_unet_config(), encoder=str(ae), test_template_level=0,
+                       test_settings=["reference_frame_estimated"], elevation_head=str(tmp_path / "head"))
+    torch.manual_seed(3)
+    head = ElevationHead(ElevationConfig(latent_channels=model.encoder.latent_channels,
+                                         mirror_average=True))
+    save_head(head, tmp_path / "head", model.encoder.fingerprint, {})
+    dm = PairDataModule(root=str(fake_dataset), image_size=16, batch_size=16, eval_batch_size=25,
+                        serve_images=False)
+    trainer = pl.Trainer(logger=False, enable_progress_bar=False, default_root_dir=tmp_path,
+                         callbacks=[ResultsWriter()], enable_model_summary=False)
+    trainer.test(model, dm)
+    assert set(dm.mirror_latents) == set(dm.latents)
+    assert json.loads((tmp_path / "results.json").read_text())["settings"]["reference_frame_estimated"]
+
+    batch = collate_pairs([dm.eval_dataset("unseen")[i] for i in range(0, 50, 5)])
+    split = dm.splits["unseen"]
+    images = torch.stack([
+        rgba_to_tensors(load_rgba(view_image_path(split.root, split.records[int(o)].idx, int(v)), 16))[0]
+        for o, v in zip(batch.object_idx, batch.view_idx[:, 0], strict=True)])
+    with torch.no_grad():
+        flipped = model.encoder.encode(images.flip(-1))
+        torch.testing.assert_close(batch.ref_latent_mirror, flipped, atol=1e-5, rtol=1e-4)
+        loaded = model.elevation_head
+        prob = (torch.softmax(loaded(model.encoder.encode(images)), -1) + torch.softmax(loaded(flipped), -1)) / 2
+        expected = 90.0 - (prob * loaded.centres_deg).sum(-1)
+        polar = model.estimate_elevation(batch.ref_latent, model.reference_mirror_latent(batch)).polar_deg
+    torch.testing.assert_close(polar, expected, atol=1e-4, rtol=1e-4)
+    # the served images stand in for the cached flipped latents; without either, a clear error
+    batch.ref_image, batch.ref_latent_mirror = images, None
+    torch.testing.assert_close(model.reference_mirror_latent(batch), flipped, atol=1e-5, rtol=1e-4)
+    batch.ref_image = None
+    with pytest.raises(ValueError, match="read with the mirror average"):
+        model.reference_mirror_latent(batch)

@@ -32,6 +32,31 @@ def test_estimate_is_the_mean_and_spread_of_the_bin_distribution():
     assert targets.argmax(-1).tolist() == [8, 0] and torch.allclose(targets.sum(-1), torch.ones(2))
 
 
+def test_a_mirror_head_averages_the_view_and_its_flip_and_needs_the_flip(tmp_path):
+    torch.manual_seed(0)
+    head = ElevationHead(ElevationConfig(mirror_average=True))
+    view, flipped = torch.randn(3, 4, 16, 16), torch.randn(3, 4, 16, 16)
+    est = head.estimate(view, flipped)
+    with torch.no_grad():
+        prob = (torch.softmax(head(view), -1) + torch.softmax(head(flipped), -1)) / 2
+    torch.testing.assert_close(est.prob, prob)
+    torch.testing.assert_close(est.elevation_deg, (prob * head.centres_deg).sum(-1))
+    with pytest.raises(ValueError, match="read with the mirror average"):
+        head.estimate(view)
+    with pytest.raises(ValueError, match="expected the shape of latent"):
+        head.estimate(view, flipped[:2])
+    # how the head is read travels with its files; a head written before the option reads one view
+    save_head(head, tmp_path / "m", "enc", {})
+    assert load_head(tmp_path / "m")[0].config.mirror_average is True
+    save_head(ElevationHead(), tmp_path / "old", "enc", {})
+    meta = json.loads((tmp_path / "old.json").read_text())
+    del meta["config"]["mirror_average"]
+    (tmp_path / "old.json").write_text(json.dumps(meta))
+    old = load_head(tmp_path / "old")[0]
+    assert old.config.mirror_average is False
+    torch.testing.assert_close(old.estimate(view).prob, old.probabilities(view))
+
+
 def test_files_round_trip_in_float16_and_check_the_encoder(tmp_path):
     head = ElevationHead()
     path = save_head(head, tmp_path / "head", "enc-1", {"trained_on": "test"})
@@ -77,7 +102,9 @@ def test_shipped_head_error_on_unseen_objects_is_bounded(tmp_path, name, bound):
                           for r in split.records for v in range(10)])
     truth = elevation_deg(split.T_cam_obj[:, :, :3, :3].reshape(-1, 3, 3).float())
     head, _ = load_head(name)
-    est = head.estimate(FrozenEncoder("embedded").encode(images))
+    encoder = FrozenEncoder("embedded")
+    mirror = encoder.encode(images.flip(-1)) if head.config.mirror_average else None  # as it is read
+    est = head.estimate(encoder.encode(images), mirror)
     mae = float((est.elevation_deg - truth).abs().mean())
     assert mae < bound, mae
     assert float(est.std_deg.mean()) > 1.0  # an uncertainty, not a point mass
@@ -99,6 +126,7 @@ def test_pose_estimates_the_elevation_when_nothing_is_known(tiny_ckpt, tiny_data
     assert pose["template_setting"] == "reference_frame_estimated" and pose["num_templates"] == 25
     e = pose["ref_elevation"]
     assert e["source"] == "estimated" and 0 <= e["elevation_deg"] <= 90 and e["std_deg"] > 0
+    assert e["read"] == "view"  # a head without the mirror average reads the reference alone
     # a given elevation wins, and `--elevation-head none` keeps the full sphere
     assert main([*argv, "--ref-elevation-deg", "30", "--out", str(tmp_path / "o2")]) == 0
     given = json.loads((tmp_path / "o2" / "pose.json").read_text())
@@ -107,6 +135,23 @@ def test_pose_estimates_the_elevation_when_nothing_is_known(tiny_ckpt, tiny_data
     assert main([*argv[:-4], "--elevation-head", "none", "--out", str(tmp_path / "o3")]) == 0
     none = json.loads((tmp_path / "o3" / "pose.json").read_text())
     assert none["template_setting"] == "reference_frame" and none["num_templates"] == 42
+
+
+def test_pose_reads_a_mirror_head_with_the_reference_flipped(tiny_ckpt, tiny_dataset, tmp_path):
+    from nope_pl.inference import NopePoseEstimator, read_checkpoint
+
+    encoder = read_checkpoint(tiny_ckpt).build().encoder
+    torch.manual_seed(1)
+    head = ElevationHead(ElevationConfig(latent_channels=encoder.latent_channels, mirror_average=True))
+    save_head(head, tmp_path / "head", encoder.fingerprint, {})
+    est = NopePoseEstimator.from_checkpoint(tiny_ckpt, level=0, elevation_head=str(tmp_path / "head"))
+    ref = est.load(tiny_dataset / "unseen" / "images" / "000000" / "000000_ref.png")
+    bank = est.reference_bank(ref)
+    loaded = est.elevation_head
+    with torch.no_grad():
+        prob = (loaded.probabilities(est.encode(ref.image)) + loaded.probabilities(est.encode(ref.image.flip(-1)))) / 2
+    assert bank.ref_elevation["read"] == "view_and_mirror"
+    assert bank.ref_elevation["elevation_deg"] == pytest.approx(float((prob * loaded.centres_deg).sum()), abs=0.01)
 
 
 def _category_cv():
