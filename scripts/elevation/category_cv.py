@@ -22,69 +22,28 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
-import subprocess
 import sys
 from pathlib import Path
 
-from nope_pl.lit.resume import read_metrics_history
-from nope_pl.render import TRAIN_CATEGORIES, UNSEEN_CATEGORIES
+from nope_pl.sweeps.category_cv import category_folds as folds
+from nope_pl.sweeps.category_cv import fit_fold, last_val
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def folds(n: int, categories: str = "protocol", seed: int | None = None) -> list[list[str]]:
-    """The training categories dealt round-robin into ``n`` folds (fixed, not tuned):
-    ``protocol`` the paper's 13, ``all`` the 23 of a recipe trained on every category
-    (``configs/elevation/general.yaml``: the unseen categories' TRAINING instances). With
-    ``seed`` the categories are shuffled by it first: other folds, to confirm a result on
-    groupings not looked at before."""
-    import random
-
-    cats = list(TRAIN_CATEGORIES) + (list(UNSEEN_CATEGORIES) if categories == "all" else [])
-    if seed is not None:
-        random.Random(seed).shuffle(cats)
-    return [cats[k::n] for k in range(n)]
-
-
-def last_val(version_dir: Path) -> dict[str, float]:
-    """The last logged value of every validation column of a run's ``metrics.csv``."""
-    out: dict[str, float] = {}
-    for row in read_metrics_history(version_dir, before_step=math.inf):
-        out.update({key: value for key, value in row.items() if key.startswith("val/")})
-    return out
-
-
 def run_fold(name: str, configs: list[str], k: int, held_out: list[str], py: str) -> dict:
     fold_dir = ROOT / "runs" / "elevation_cv" / name / f"fold{k}"
-    head = fold_dir / "cv" / "version_0" / "elevation_head.json"
-    if not head.is_file():
-        fold_dir.mkdir(parents=True, exist_ok=True)
-        overlay = fold_dir / "overlay.yaml"
-        overlay.write_text(
-            "trainer:\n"
-            f"  default_root_dir: {fold_dir}\n"
-            "  logger:\n"
-            "    - class_path: lightning.pytorch.loggers.CSVLogger\n"
-            f"      init_args: {{save_dir: {fold_dir}, name: cv, version: 0}}\n"
-            "data:\n"
-            "  init_args:\n"
-            "    eval_splits: [novel_instances]\n"  # the benchmark's unseen split stays out
-            f"    hold_out_categories: {json.dumps(held_out)}\n"
-        )
-        cmd = [py, "-m", "nope_pl", "fit", *sum((["--config", c] for c in configs), []),
-               "--config", str(overlay)]
+    if not (fold_dir / "cv" / "version_0" / "elevation_head.json").is_file():
         print(f"fold {k}: holding out {', '.join(held_out)}", flush=True)
-        with (fold_dir / "fit.log").open("w") as log:
-            subprocess.run(cmd, cwd=ROOT, stdout=log, stderr=subprocess.STDOUT, check=True)
-    val = last_val(head.parent)
+    version = fit_fold(fold_dir, configs, held_out, py, done="elevation_head.json", cwd=ROOT)
+    val = last_val(version)
     return {
         "fold": k,
         "held_out_categories": held_out,
         "held_out_mae_deg": val["val/held_out/elevation_mae_deg"],
         "held_out_within10_pct": val["val/held_out/elevation_within10_pct"],
         "novel_instances_mae_deg": val["val/novel_instances/elevation_mae_deg"],
-        **calibration(head.parent, held_out),
+        **calibration(version, held_out),
     }
 
 

@@ -152,28 +152,3 @@ def test_pose_reads_a_mirror_head_with_the_reference_flipped(tiny_ckpt, tiny_dat
         prob = (loaded.probabilities(est.encode(ref.image)) + loaded.probabilities(est.encode(ref.image.flip(-1)))) / 2
     assert bank.ref_elevation["read"] == "view_and_mirror"
     assert bank.ref_elevation["elevation_deg"] == pytest.approx(float((prob * loaded.centres_deg).sum()), abs=0.01)
-
-
-def _category_cv():
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parents[2] / "scripts" / "elevation" / "category_cv.py"
-    spec = importlib.util.spec_from_file_location("category_cv", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-def test_cross_validation_folds_deal_every_training_category_once_and_seeded_folds_differ():
-    from nope_pl.render import TRAIN_CATEGORIES
-
-    cv = _category_cv()
-    fixed = cv.folds(4)
-    assert fixed[0] == ["airplane", "chair", "rifle", "watercraft"]  # the round-robin of the docs
-    seeded = cv.folds(4, seed=1)
-    for folds in (fixed, seeded):
-        assert sorted(c for f in folds for c in f) == sorted(TRAIN_CATEGORIES)
-        assert [len(f) for f in folds] == [4, 3, 3, 3]
-    assert seeded == cv.folds(4, seed=1)  # deterministic
-    assert {frozenset(f) for f in seeded}.isdisjoint({frozenset(f) for f in fixed})

@@ -1,0 +1,92 @@
+"""Cross-validation over held-out training categories (nope_pl.sweeps.category_cv): the folds,
+and how one fold's ``fit`` is run, skipped when done and resumed when interrupted."""
+
+from __future__ import annotations
+
+import stat
+import subprocess
+import sys
+
+import pytest
+import yaml
+
+from nope_pl.render import TRAIN_CATEGORIES, UNSEEN_CATEGORIES
+from nope_pl.sweeps.category_cv import category_folds, fit_fold, last_val
+
+
+def test_folds_deal_every_training_category_once_and_seeded_folds_differ():
+    fixed = category_folds(4)
+    assert fixed[0] == ["airplane", "chair", "rifle", "watercraft"]  # the round-robin of the docs
+    seeded = category_folds(4, seed=1)
+    for folds in (fixed, seeded):
+        assert sorted(c for f in folds for c in f) == sorted(TRAIN_CATEGORIES)
+        assert [len(f) for f in folds] == [4, 3, 3, 3]
+    assert seeded == category_folds(4, seed=1)  # deterministic
+    assert {frozenset(f) for f in seeded}.isdisjoint({frozenset(f) for f in fixed})
+    every = category_folds(4, "all")
+    assert sorted(c for f in every for c in f) == sorted([*TRAIN_CATEGORIES, *UNSEEN_CATEGORIES])
+    with pytest.raises(ValueError, match="categories 'some'"):
+        category_folds(4, "some")
+    with pytest.raises(ValueError, match="folds 1"):
+        category_folds(1)
+
+
+def _fake_python(tmp_path, fail: bool = False):
+    """An executable standing in for ``python``: records its arguments, writes a metrics file
+    and the done marker into the fold's version dir (read from the overlay), or fails."""
+    script = tmp_path / "fake_python"
+    script.write_text(f"""#!{sys.executable}
+import sys, json, pathlib, yaml
+calls = pathlib.Path({str(tmp_path / 'calls.jsonl')!r})
+with calls.open("a") as f:
+    f.write(json.dumps(sys.argv[1:]) + "\\n")
+if {fail!r}:
+    print("boom"); sys.exit(3)
+overlay = yaml.safe_load(pathlib.Path(next(a for a in sys.argv if a.endswith("overlay.yaml"))).read_text())
+version = pathlib.Path(overlay["trainer"]["default_root_dir"]) / "cv" / "version_0"
+version.mkdir(parents=True, exist_ok=True)
+(version / "metrics.csv").write_text("step,val/held_out/x,val/novel_instances/y\\n10,1.0,\\n20,2.0,5.0\\n")
+(version / "done.txt").write_text("ok")
+""")
+    script.chmod(script.stat().st_mode | stat.S_IEXEC)
+    return str(script)
+
+
+def _calls(tmp_path):
+    import json
+
+    path = tmp_path / "calls.jsonl"
+    return [json.loads(line) for line in path.read_text().splitlines()] if path.is_file() else []
+
+
+def test_a_fold_runs_fit_with_its_overlay_then_is_skipped_and_resumes(tmp_path):
+    py = _fake_python(tmp_path)
+    fold = tmp_path / "fold0"
+    version = fit_fold(fold, ["a.yaml", "b.yaml"], ["chair", "lamp"], py, "done.txt", cwd=tmp_path,
+                       extra_init_args="    monitor_split: held_out\n")
+    assert version == fold / "cv" / "version_0"
+    (call,) = _calls(tmp_path)
+    assert call[:6] == ["-m", "nope_pl", "fit", "--config", "a.yaml", "--config"]
+    assert "--ckpt_path" not in call
+    overlay = yaml.safe_load((fold / "overlay.yaml").read_text())
+    assert overlay["data"]["init_args"] == {"eval_splits": ["novel_instances"],
+                                            "hold_out_categories": ["chair", "lamp"]}
+    assert overlay["model"]["init_args"] == {"monitor_split": "held_out"}
+    assert overlay["trainer"]["logger"][0]["init_args"]["version"] == 0
+    assert last_val(version) == {"val/held_out/x": 2.0, "val/novel_instances/y": 5.0}
+    fit_fold(fold, ["a.yaml"], ["chair"], py, "done.txt", cwd=tmp_path)  # done: not run again
+    assert len(_calls(tmp_path)) == 1
+    # interrupted (a last.ckpt, no done marker): resumed with --ckpt_path last
+    (version / "done.txt").unlink()
+    (version / "checkpoints").mkdir()
+    (version / "checkpoints" / "last.ckpt").write_text("")
+    fit_fold(fold, ["a.yaml"], ["chair"], py, "done.txt", cwd=tmp_path)
+    assert _calls(tmp_path)[-1][-2:] == ["--ckpt_path", "last"]
+
+
+def test_a_failed_fold_names_its_log(tmp_path):
+    with pytest.raises(subprocess.CalledProcessError) as e:
+        fit_fold(tmp_path / "fold1", ["a.yaml"], ["chair"], _fake_python(tmp_path, fail=True),
+                 "done.txt", cwd=tmp_path)
+    assert str(tmp_path / "fold1" / "fit.log") in e.value.output
+    assert "boom" in (tmp_path / "fold1" / "fit.log").read_text()
