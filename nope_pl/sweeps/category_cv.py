@@ -20,7 +20,7 @@ from pathlib import Path
 from nope_pl.lit.resume import read_metrics_history
 from nope_pl.render import TRAIN_CATEGORIES, UNSEEN_CATEGORIES
 
-__all__ = ["category_folds", "fit_fold", "last_val"]
+__all__ = ["category_folds", "fit_fold", "last_val", "recorded_folds"]
 
 
 def category_folds(n: int, categories: str = "protocol", seed: int | None = None) -> list[list[str]]:
@@ -86,3 +86,27 @@ def fit_fold(fold_dir: Path, configs: list[str], held_out: list[str], python: st
         raise subprocess.CalledProcessError(result.returncode, cmd,
                                             output=f"fold failed: see {fold_dir / 'fit.log'}")
     return version
+
+
+def recorded_folds(path: Path, configs: list[str], folds: list[list[str]]) -> dict[int, dict]:
+    """The folds a study has already recorded in ``path`` (its results JSON, committed as the
+    folds come in), by fold index, so that a fresh clone does not train them again. A record
+    made with other ``configs``, or whose fold held out other categories than ``folds`` (other
+    fold count or seed), is an error: mixing it in would compare different studies."""
+    if not path.is_file():
+        return {}
+    try:
+        record = json.loads(path.read_text())
+        rows = {int(r["fold"]): r for r in record["folds"]}
+        recorded_configs = record["configs"]
+    except (ValueError, KeyError, TypeError) as err:
+        raise ValueError(f"{path}: not a cross-validation record ({err!r}); move it away") from err
+    if recorded_configs != configs:
+        raise ValueError(f"{path}: recorded with configs {recorded_configs}, not {configs}; "
+                         "use another name or move the record away")
+    for k, r in rows.items():
+        if k >= len(folds) or r.get("held_out_categories") != folds[k]:
+            raise ValueError(f"{path}: fold {k} held out {r.get('held_out_categories')}, this "
+                             f"study's fold {k} holds out {folds[k] if k < len(folds) else 'nothing'} "
+                             "(other --folds or --fold-seed?)")
+    return rows

@@ -12,12 +12,15 @@ figure a recipe is judged by.
         --config configs/scaling/objects500.yaml
     python scripts/scaling/category_cv.py objects500+hardpairs --config configs/quickstart.yaml \
         --config configs/scaling/objects500.yaml --config configs/scaling/hardpairs.yaml
-    # some folds now, the rest later (the summary is written once every fold is done):
+    # some folds now, the rest later:
     python scripts/scaling/category_cv.py objects500 --only 0 1 --config ...
 
 Each fold runs ``python -m nope_pl fit`` in ``runs/unet_cv/NAME/fold<k>/``; a finished fold is
-skipped and an interrupted one resumes from its ``last.ckpt``. Writes
-``docs/results/unet_cv/NAME.{json,md}``.
+skipped and an interrupted one resumes from its ``last.ckpt``. After every fold it writes
+``docs/results/unet_cv/NAME.{json,md}`` (marked incomplete until every fold is in), and a fold
+recorded there is not trained again even where ``runs/`` is gone (a fresh clone): commit the
+files as the folds come in and a study spans machines. A record made with other configs or
+other folds is an error, not silently mixed in.
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ import json
 import sys
 from pathlib import Path
 
-from nope_pl.sweeps.category_cv import category_folds, fit_fold, last_val
+from nope_pl.sweeps.category_cv import category_folds, fit_fold, last_val, recorded_folds
 
 ROOT = Path(__file__).resolve().parents[2]
 #: what each fold reports: (column title, metrics.csv key)
@@ -54,17 +57,23 @@ def run_fold(name: str, configs: list[str], k: int, held_out: list[str], py: str
     return {"fold": k, "held_out_categories": held_out, **{key: round(val[key], 2) for _, key in COLUMNS}}
 
 
-def summarise(name: str, configs: list[str], rows: list[dict], out: Path) -> str:
+def summarise(name: str, configs: list[str], rows: list[dict], n_folds: int, out: Path) -> str:
+    rows = sorted(rows, key=lambda r: r["fold"])
+    complete = len(rows) == n_folds
     mean = {key: round(sum(r[key] for r in rows) / len(rows), 2) for _, key in COLUMNS}
     out.mkdir(parents=True, exist_ok=True)
     (out / f"{name}.json").write_text(json.dumps(
-        {"recipe": name, "configs": configs, "folds": rows, "mean": mean}, indent=2) + "\n")
-    lines = [f"# NOPE recipe `{name}`: training categories held out, {len(rows)} folds", "",
+        {"recipe": name, "configs": configs, "complete": complete, "n_folds": n_folds,
+         "folds": rows, "mean": mean if complete else None}, indent=2) + "\n")
+    title = (f"{n_folds} folds" if complete
+             else f"INCOMPLETE, {len(rows)} of {n_folds} folds (no verdict until all are in)")
+    lines = [f"# NOPE recipe `{name}`: training categories held out, {title}", "",
              "configs: " + " + ".join(f"`{c}`" for c in configs), "",
              "Last validation of each fold (the recipe's validation templates); Acc in %, median in degrees.", "",
              "| fold | held-out categories | " + " | ".join(title for title, _ in COLUMNS) + " |",
              "|---|---|" + "---|" * len(COLUMNS)]
-    for r in rows + [{"fold": "mean", "held_out_categories": [], **mean}]:
+    mean_row = [{"fold": "mean" if complete else f"mean of {len(rows)}", "held_out_categories": [], **mean}]
+    for r in rows + mean_row:
         lines.append(f"| {r['fold']} | {', '.join(r['held_out_categories'])} | "
                      + " | ".join(f"{r[key]:.2f}" for _, key in COLUMNS) + " |")
     text = "\n".join(lines) + "\n"
@@ -88,16 +97,29 @@ def main(argv: list[str] | None = None) -> int:
     bad = sorted(set(a.only or []) - set(range(len(folds))))
     if bad:
         parser.error(f"--only {bad}: folds are 0..{len(folds) - 1}")
+    out = Path(a.out)
+    try:
+        rows = recorded_folds(out / f"{a.name}.json", a.config, folds)
+    except ValueError as err:
+        raise SystemExit(str(err)) from err
+
     def done(k: int) -> bool:
         return (ROOT / "runs" / "unet_cv" / a.name / f"fold{k}" / "cv" / "version_0" / "val_summary.md").is_file()
 
-    # the chosen folds run; folds finished earlier are read
-    rows = [run_fold(a.name, a.config, k, cats, a.python) for k, cats in enumerate(folds)
-            if a.only is None or k in a.only or done(k)]
-    if len(rows) < len(folds):
-        print(f"{len(rows)} of {len(folds)} folds done this run; no summary yet", flush=True)
+    # the chosen folds run (finished ones are read from runs/); recorded ones are kept
+    for k, cats in enumerate(folds):
+        if k in rows and not done(k):
+            print(f"fold {k}: recorded in {out / (a.name + '.json')}", flush=True)
+            continue
+        if a.only is None or k in a.only or done(k):
+            rows[k] = run_fold(a.name, a.config, k, cats, a.python)
+            summarise(a.name, a.config, list(rows.values()), len(folds), out)
+    if not rows:
         return 0
-    print(summarise(a.name, a.config, rows, Path(a.out)))
+    text = summarise(a.name, a.config, list(rows.values()), len(folds), out)
+    if len(rows) < len(folds):
+        print(f"{len(rows)} of {len(folds)} folds done; the summary is marked incomplete", flush=True)
+    print(text)
     return 0
 
 

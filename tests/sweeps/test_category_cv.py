@@ -3,6 +3,7 @@ and how one fold's ``fit`` is run, skipped when done and resumed when interrupte
 
 from __future__ import annotations
 
+import json
 import stat
 import subprocess
 import sys
@@ -53,8 +54,6 @@ version.mkdir(parents=True, exist_ok=True)
 
 
 def _calls(tmp_path):
-    import json
-
     path = tmp_path / "calls.jsonl"
     return [json.loads(line) for line in path.read_text().splitlines()] if path.is_file() else []
 
@@ -90,3 +89,23 @@ def test_a_failed_fold_names_its_log(tmp_path):
                  "done.txt", cwd=tmp_path)
     assert str(tmp_path / "fold1" / "fit.log") in e.value.output
     assert "boom" in (tmp_path / "fold1" / "fit.log").read_text()
+
+
+def test_recorded_folds_are_reused_only_for_the_same_study(tmp_path):
+    """A study's committed results JSON carries its finished folds to a fresh clone; a record
+    of other configs or other folds is refused with the file named, never mixed in."""
+    from nope_pl.sweeps.category_cv import recorded_folds
+
+    folds = category_folds(4)
+    path = tmp_path / "recipe.json"
+    assert recorded_folds(path, ["a.yaml"], folds) == {}  # nothing recorded yet
+    row = {"fold": 1, "held_out_categories": folds[1], "val/held_out/mean/top1/acc30": 30.0}
+    path.write_text(json.dumps({"recipe": "r", "configs": ["a.yaml"], "folds": [row]}))
+    assert recorded_folds(path, ["a.yaml"], folds) == {1: row}
+    with pytest.raises(ValueError, match=r"recipe\.json: recorded with configs"):
+        recorded_folds(path, ["a.yaml", "b.yaml"], folds)
+    with pytest.raises(ValueError, match="fold 1 held out"):
+        recorded_folds(path, ["a.yaml"], category_folds(4, seed=1))
+    path.write_text("{not json")
+    with pytest.raises(ValueError, match="not a cross-validation record"):
+        recorded_folds(path, ["a.yaml"], folds)
