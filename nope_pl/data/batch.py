@@ -42,9 +42,10 @@ class PairBatch:
     symmetry_order: torch.Tensor  # (B,) long
     ref_latent: torch.Tensor | None = None  # (B, c, h, w)
     query_latent: torch.Tensor | None = None  # (B, c, h, w)
-    # (B, c, h, w) the latent of the reference flipped left-right, served when an elevation head
-    # read with the mirror average needs it (nope_pl.models.elevation.ElevationConfig)
+    # (B, c, h, w) the latents of the reference / query flipped left-right, served when an
+    # elevation head read with the mirror average needs them (nope_pl.models.elevation.ElevationConfig)
     ref_latent_mirror: torch.Tensor | None = None
+    query_latent_mirror: torch.Tensor | None = None
 
     def __len__(self) -> int:
         return self.R_ref.shape[0]

@@ -267,7 +267,8 @@ class PairDataModule(pl.LightningDataModule):
         """Encode (or load from the cache) every view of every split; batches then carry latents.
 
         ``mirrored`` also attaches the latents of every view flipped left-right (batches carry
-        ``ref_latent_mirror``), for an elevation head read with the mirror average.
+        ``ref_latent_mirror`` and ``query_latent_mirror``), for an elevation head read with the
+        mirror average.
         Under DDP rank 0 encodes and writes the cache while the other ranks wait, then all load.
         """
         trainer = self.trainer
@@ -373,4 +374,5 @@ class PairDataModule(pl.LightningDataModule):
             batch.ref_latent_mirror = None
             if self.augment_sides == "both":
                 batch.query_image, batch.query_latent = self.augment(batch.query_image), None
+                batch.query_latent_mirror = None
         return batch

@@ -247,6 +247,8 @@ class _PairDataset(Dataset, ABC):
             query_latent=None if self.latents is None else self.latents[obj, v_query].float(),
             ref_latent_mirror=(None if self.mirror_latents is None
                                else self.mirror_latents[obj, v_ref].float()),
+            query_latent_mirror=(None if self.mirror_latents is None
+                                 else self.mirror_latents[obj, v_query].float()),
         )
 
 

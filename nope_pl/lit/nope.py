@@ -17,6 +17,7 @@ import torch
 import torch.nn.functional as F
 
 from nope_pl.data.batch import PairBatch
+from nope_pl.geometry.conventions import spherical_from_direction
 from nope_pl.lit.base import PoseModule, PosePrediction
 from nope_pl.lit.frozen import ReferencesFrozenEncoder
 from nope_pl.lit.schedule import total_training_steps, warmup_cosine_scheduler
@@ -41,6 +42,9 @@ TestSetting = Literal["benchmark", "reference_frame", "reference_frame_hint",
                       "reference_frame_estimated", "reference_frame_marginal"]
 #: the settings that need the elevation head
 _ESTIMATED = ("reference_frame_estimated", "reference_frame_marginal")
+#: the settings whose templates stand on a reference elevation (given or estimated): there a
+#: template direction's elevation is the query camera's, which the query's estimate can weigh
+_ON_ELEVATION = ("reference_frame_hint", *_ESTIMATED)
 
 _DTYPES = {"float32": None, "float16": torch.float16, "bfloat16": torch.bfloat16}
 
@@ -71,6 +75,12 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
             head's name (``protocol``) or a file; needed by ``reference_frame_estimated``.
         elevation_std_scale: ``reference_frame_marginal`` spreads its three hypotheses over
             the head's standard deviation times this (1: as stated by the head).
+        query_elevation_prior: in the settings whose templates stand on a reference elevation
+            (``reference_frame_hint``, ``reference_frame_estimated``, ``reference_frame_marginal``)
+            the elevation head also reads the QUERY, and each template is weighed by the
+            density of its query-camera elevation under that estimate (a normal, its std times
+            ``query_elevation_std_scale``; :meth:`~nope_pl.models.elevation.ElevationEstimate.log_density`).
+            Needs ``elevation_head``; the other settings are not affected.
         temperature: softmax temperature on mean squared latent distances (None: adaptive).
         chunk_size: U-Net items per forward pass when predicting template latents.
         bank_dtype: precision of template prediction: float32, float16 or bfloat16.
@@ -83,7 +93,7 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
     #: options that ``test --ckpt_path`` takes from the config / command line, not the checkpoint
     EVALUATION_HPARAMS = (
         "val_template_level", "test_template_level", "test_settings", "elevation_head",
-        "elevation_std_scale", "temperature", "chunk_size", "bank_dtype", "topk", "thresholds_deg",
+        "elevation_std_scale", "query_elevation_prior", "query_elevation_std_scale", "temperature", "chunk_size", "bank_dtype", "topk", "thresholds_deg",
     )
 
     def __init__(
@@ -102,6 +112,8 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
         test_settings: list[TestSetting] = ["benchmark", "reference_frame_hint", "reference_frame"],  # noqa: B006
         elevation_head: str | None = None,
         elevation_std_scale: float = 1.0,
+        query_elevation_prior: bool = False,
+        query_elevation_std_scale: float = 1.0,
         temperature: float | None = None,
         chunk_size: int = 1024,
         bank_dtype: Literal["float32", "float16", "bfloat16"] = "float32",
@@ -141,6 +153,13 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
         if not elevation_std_scale > 0:
             raise ValueError(f"elevation_std_scale {elevation_std_scale}: must be positive")
         self.elevation_std_scale = float(elevation_std_scale)
+        if query_elevation_prior and elevation_head is None:
+            raise ValueError("query_elevation_prior needs elevation_head (a shipped head's name, "
+                             "e.g. 'protocol', or a file)")
+        if not query_elevation_std_scale > 0:
+            raise ValueError(f"query_elevation_std_scale {query_elevation_std_scale}: must be positive")
+        self.query_elevation_prior = bool(query_elevation_prior)
+        self.query_elevation_std_scale = float(query_elevation_std_scale)
         self.__dict__["_elevation_head"] = None  # loaded on first use; not part of the weights
         self.temperature, self.chunk_size = temperature, chunk_size
         self.bank_dtype = _DTYPES[bank_dtype]
@@ -177,9 +196,11 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
             dm.attach_latents(self.encoder, device=device, mirrored=self._reads_mirror(stage))
 
     def _reads_mirror(self, stage: str) -> bool:
-        """Whether this stage estimates reference elevations with a head read with the mirror
-        average (then the references flipped left-right are encoded too)."""
-        estimates = stage in ("test", "predict") and any(s in _ESTIMATED for s in self.test_settings)
+        """Whether this stage estimates elevations (of the references, or of the queries for
+        ``query_elevation_prior``) with a head read with the mirror average (then the views
+        flipped left-right are encoded too)."""
+        reads = _ON_ELEVATION if self.query_elevation_prior else _ESTIMATED
+        estimates = stage in ("test", "predict") and any(s in reads for s in self.test_settings)
         return estimates and self.elevation_head.config.mirror_average
 
     def latents(self, batch: PairBatch) -> tuple[torch.Tensor, torch.Tensor]:
@@ -261,17 +282,30 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
         mirror = None if mirror_latent is None else mirror_latent.float()
         return head.to(latent.device).estimate(latent.float(), mirror)
 
-    def reference_mirror_latent(self, batch: PairBatch) -> torch.Tensor | None:
-        """The latents of the batch's references flipped left-right when the elevation head is
-        read with the mirror average (cached, else encoded from the served images), else None."""
+    def reference_mirror_latent(self, batch: PairBatch, side: str = "ref") -> torch.Tensor | None:
+        """The latents of the batch's references (``side="query"``: queries) flipped left-right
+        when the elevation head is read with the mirror average (cached, else encoded from the
+        served images), else None."""
         if not self.elevation_head.config.mirror_average:
             return None
-        if batch.ref_latent_mirror is not None:
-            return batch.ref_latent_mirror
-        if batch.ref_image is None:
-            raise ValueError("the elevation head is read with the mirror average: the batch needs "
-                             "the reference images or their flipped latents (attach_latents(mirrored=True))")
-        return self.encoder.encode(batch.ref_image.flip(-1))
+        cached, image = getattr(batch, f"{side}_latent_mirror"), getattr(batch, f"{side}_image")
+        if cached is not None:
+            return cached
+        if image is None:
+            raise ValueError(f"the elevation head is read with the mirror average: the batch needs "
+                             f"the {side} images or their flipped latents (attach_latents(mirrored=True))")
+        return self.encoder.encode(image.flip(-1))
+
+    def query_log_prior(self, batch: PairBatch, query_latent: torch.Tensor, directions: torch.Tensor,
+                        setting: str) -> torch.Tensor | None:
+        """(B, N) log prior of the templates from the queries' estimated elevations
+        (``query_elevation_prior``), or None where it does not apply. ``directions`` (N, 3) or
+        (B, N, 3): the template grid in the frame the reference elevation set up (+z up)."""
+        if not self.query_elevation_prior or setting not in _ON_ELEVATION:
+            return None
+        estimate = self.estimate_elevation(query_latent, self.reference_mirror_latent(batch, "query"))
+        elevation = 90.0 - torch.rad2deg(spherical_from_direction(directions.float())[1])
+        return estimate.log_density(elevation, self.query_elevation_std_scale)
 
     def reference_banks(
         self, batch: PairBatch, ref_latent: torch.Tensor, setting: str
@@ -313,10 +347,14 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
         ref, query = self.latents(batch)
         banks = self.reference_banks(batch, ref, setting)
         temperature = "auto" if self.temperature is None else self.temperature
+        first = banks[0][0] if setting == "reference_frame_marginal" else banks
+        grid = first.bank.directions  # (N, 3) shared, or (U, N, 3): each pair's through inverse
+        grid = grid[first.inverse] if grid.dim() == 3 else grid
+        prior = self.query_log_prior(batch, query, grid, setting)
         if setting == "reference_frame_marginal":
-            result = match_pairs_marginal(*banks, query, k, temperature)
+            result = match_pairs_marginal(*banks, query, k, temperature, log_prior=prior)
         else:
-            result = match_pairs(banks, query, k, temperature)
+            result = match_pairs(banks, query, k, temperature, log_prior=prior)
         return PosePrediction(
             R_topk=result.topk_R,
             scores=result.log_prob.gather(1, result.topk_idx),

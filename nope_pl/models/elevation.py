@@ -99,6 +99,24 @@ class ElevationEstimate:
         weights = torch.tensor([2 / 3, 1 / 6, 1 / 6], dtype=elevations.dtype, device=elevations.device)
         return elevations, weights.log()
 
+    def log_density(self, elevation_deg: Tensor, std_scale: float = 1.0) -> Tensor:
+        """(B, N) log density, up to a constant per image, of elevations (N,) or (B, N) under
+        each image's estimate read as a normal (its mean, its std times ``std_scale``).
+
+        What template matching adds for the QUERY's estimate with nothing known
+        (``query_elevation_prior``): template ``j`` puts the query camera at the elevation of
+        its direction, so ``log_density(elevation of the directions)`` is a log prior over the
+        templates (:func:`nope_pl.retrieval.matching.match`).
+        """
+        if not std_scale > 0:
+            raise ValueError(f"std_scale {std_scale}: must be positive")
+        elevation_deg = elevation_deg.to(self.elevation_deg)
+        if elevation_deg.dim() == 2 and elevation_deg.shape[0] != self.elevation_deg.shape[0]:
+            raise ValueError(f"elevations {tuple(elevation_deg.shape)} for "
+                             f"{self.elevation_deg.shape[0]} estimates: give (N,) or (B, N)")
+        std = (self.std_deg * std_scale).clamp_min(1e-3)[:, None]
+        return -0.5 * ((elevation_deg - self.elevation_deg[:, None]) / std) ** 2
+
 
 def _block(c_in: int, c_out: int, stride: int) -> nn.Sequential:
     return nn.Sequential(

@@ -76,15 +76,19 @@ def build_reference_banks(
 
 
 def match_pairs(
-    banks: ReferenceBanks, query_latent: Tensor, k: int = 5, temperature: Temperature = "auto"
+    banks: ReferenceBanks, query_latent: Tensor, k: int = 5, temperature: Temperature = "auto",
+    log_prior: Tensor | None = None,
 ) -> MatchResult:
-    """Match each query (B, c, h, w) against the bank of its own reference."""
+    """Match each query (B, c, h, w) against the bank of its own reference; ``log_prior`` (B, N)
+    weighs each query's templates by other evidence (see :func:`~nope_pl.retrieval.matching.match`)."""
     K = min(k, banks.bank.num_templates)
     parts = []
     for u in range(banks.bank.batch_size):
         idx = (banks.inverse == u).nonzero().squeeze(1)
         if len(idx):
-            parts.append((idx, match(query_latent[idx], banks.bank.select(u), k=K, temperature=temperature)))
+            prior = None if log_prior is None else log_prior[idx.to(log_prior.device)]
+            parts.append((idx, match(query_latent[idx], banks.bank.select(u), k=K,
+                                     temperature=temperature, log_prior=prior)))
     return gather_results(parts, query_latent.shape[0])
 
 
@@ -119,6 +123,7 @@ def match_pairs_marginal(
     query_latent: Tensor,
     k: int = 5,
     temperature: Temperature = "auto",
+    log_prior: Tensor | None = None,
 ) -> MarginalMatchResult:
     """Match each query against the banks of several hypotheses about its reference (e.g. the
     reference camera's elevation), weighted by their prior, and marginalise the hypothesis out.
@@ -135,6 +140,9 @@ def match_pairs_marginal(
         hypotheses: H :class:`ReferenceBanks`, equal ``inverse`` and N.
         log_weight: (H,) or (B, H) log prior of each hypothesis.
         query_latent: (B, c, h, w).
+        log_prior: (B, N) log prior of each template direction from other evidence, the same
+            under every hypothesis (e.g. the query's estimated elevation: a direction's
+            elevation does not depend on where the reference is assumed).
     """
     B, H = query_latent.shape[0], len(hypotheses)
     N = hypotheses[0].bank.num_templates
@@ -156,7 +164,10 @@ def match_pairs_marginal(
     pooled = distances.reshape(B, H * N)
     T = resolve_temperature(pooled, temperature)  # (B,)
     logits = -(pooled - pooled.amin(-1, keepdim=True)) / T[:, None]
-    joint = torch.log_softmax((logits.view(B, H, N) + log_weight[:, :, None]).reshape(B, H * N), -1)
+    logits = logits.view(B, H, N) + log_weight[:, :, None]
+    if log_prior is not None:
+        logits = logits + log_prior.to(logits).expand(B, N)[:, None, :]
+    joint = torch.log_softmax(logits.reshape(B, H * N), -1)
     joint = joint.view(B, H, N)
     log_prob = torch.logsumexp(joint, dim=1)  # (B, N) the hypothesis marginalised out
     prob = log_prob.exp()

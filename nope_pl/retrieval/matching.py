@@ -125,7 +125,7 @@ class MatchResult:
     log_prob: Tensor  # (B, N) log p over templates
     prob: Tensor  # (B, N) sums to one over N
     temperature: Tensor  # (B,) temperature used
-    topk_idx: Tensor  # (B, K) template indices, best (smallest distance) first
+    topk_idx: Tensor  # (B, K) template indices, best first (smallest distance, or most probable with a prior)
     topk_R: Tensor  # (B, K, 3, 3) their rotations (bank.R_templates)
     topk_scores: Tensor  # (B, K) their probabilities
     R_pred: Tensor  # (B, 3, 3) top-1 rotation
@@ -144,6 +144,7 @@ def match(
     temperature: Temperature = "auto",
     reduction: Reduction = "mean",
     ambiguity: AmbiguityConfig | None = None,
+    log_prior: Tensor | None = None,
 ) -> MatchResult:
     """Nearest-template search of each query in its bank, with distribution and ambiguity.
 
@@ -156,6 +157,10 @@ def match(
             the same units.
         ambiguity: mode rule of :func:`nope_pl.retrieval.ambiguity.summarize_ambiguity`
             (default :class:`AmbiguityConfig()`).
+        log_prior: (B, N) or (N,) log prior of each template from other evidence (e.g. the
+            query's estimated elevation, :meth:`~nope_pl.models.elevation.ElevationEstimate.log_density`);
+            the distribution is then the posterior ``p(j | q) ∝ exp(-d_j / T) prior_j`` (the
+            temperature still from the distances alone) and top-k ranks by it.
     """
     B = query_latent.shape[0]
     if tuple(query_latent.shape[1:]) != bank.latent_shape:
@@ -168,8 +173,13 @@ def match(
     distances = squared_l2_distances(query_latent, bank.latents, reduction, bank.sq_norms)
     T = resolve_temperature(distances, temperature)
     log_prob = log_probabilities(distances, T)
+    K = min(k, bank.num_templates)
+    if log_prior is None:
+        topk_idx = distances.topk(K, dim=-1, largest=False).indices  # (B, K)
+    else:
+        log_prob = torch.log_softmax(log_prob + log_prior.to(log_prob).expand_as(log_prob), dim=-1)
+        topk_idx = log_prob.topk(K, dim=-1).indices
     prob = log_prob.exp()
-    topk_idx = distances.topk(min(k, bank.num_templates), dim=-1, largest=False).indices  # (B, K)
     directions = bank.directions
     if bank.batch_size == B:
         topk_R = bank.R_templates[torch.arange(B, device=topk_idx.device)[:, None], topk_idx]

@@ -123,3 +123,56 @@ def test_nothing_known_reads_a_mirror_head_with_the_flipped_references(fake_data
     batch.ref_image = None
     with pytest.raises(ValueError, match="read with the mirror average"):
         model.reference_mirror_latent(batch)
+
+
+def test_query_elevation_prior_weighs_templates_by_the_query_camera_elevation(fake_dataset, tmp_path):
+    """``query_elevation_prior``: the head reads the QUERY too (mirror-read: its flipped latent,
+    served with the test data) and each template's log probability gains the log density of
+    its direction's elevation (the query camera's, in the frame the reference elevation set up)
+    under that estimate; computed here by hand from the distances and a normal's log pdf. The
+    benchmark setting is not touched; without a head the option is refused."""
+    from nope_pl.models.elevation import ElevationConfig, ElevationHead, save_head
+    from nope_pl.retrieval.matching import resolve_temperature, squared_l2_distances
+
+    ae = write_tiny_autoencoder(tmp_path / "ae")
+    kwargs = dict(unet=tiny_unet_config(), encoder=str(ae), test_template_level=0)
+    with pytest.raises(ValueError, match="query_elevation_prior needs elevation_head"):
+        NopeModule(**kwargs, query_elevation_prior=True)
+    model = NopeModule(**kwargs, test_settings=["benchmark", "reference_frame_estimated"],
+                       elevation_head=str(tmp_path / "head"), query_elevation_prior=True,
+                       query_elevation_std_scale=2.0)
+    torch.manual_seed(4)
+    head = ElevationHead(ElevationConfig(latent_channels=model.encoder.latent_channels,
+                                         mirror_average=True))
+    save_head(head, tmp_path / "head", model.encoder.fingerprint, {})
+    dm = PairDataModule(root=str(fake_dataset), image_size=16, batch_size=16, eval_batch_size=25,
+                        serve_images=False)
+    trainer = pl.Trainer(logger=False, enable_progress_bar=False, default_root_dir=tmp_path,
+                         callbacks=[ResultsWriter()], enable_model_summary=False)
+    trainer.test(model, dm)  # attaches the flipped latents: the queries' are read as well
+    batch = collate_pairs([dm.eval_dataset("unseen")[i] for i in range(0, 50, 5)])
+    assert batch.query_latent_mirror is not None
+    model.eval()
+    with torch.no_grad():
+        pred = model.predict_topk(batch, 3, "reference_frame_estimated")
+        templates = model.templates(batch, "reference_frame_estimated", 0, batch.ref_latent)
+        N = templates.num_templates
+        predicted = torch.stack([
+            model.unet(batch.ref_latent[i:i + 1].expand(N, -1, -1, -1), templates.R_templates[i])
+            for i in range(len(batch))])  # (B, N, c, h, w)
+        d = squared_l2_distances(batch.query_latent, predicted, "mean")  # (B, N)
+        T = resolve_temperature(d, "auto")
+        est = model.estimate_elevation(batch.query_latent, batch.query_latent_mirror)
+        elevation = torch.rad2deg(torch.asin(templates.directions[:, 2].clamp(-1, 1)))
+        normal = torch.distributions.Normal(est.elevation_deg[:, None], 2.0 * est.std_deg[:, None])
+        expected = torch.log_softmax(-d / T[:, None] + normal.log_prob(elevation[None]), -1)
+        plain = model.predict_topk(batch, 3, "benchmark")
+        model.query_elevation_prior = False
+        unweighted = model.predict_topk(batch, 3, "reference_frame_estimated")
+        model.query_elevation_prior = True
+        again = model.predict_topk(batch, 3, "benchmark")
+    best = expected.topk(3, -1)
+    torch.testing.assert_close(pred.scores, best.values, atol=1e-4, rtol=1e-4)
+    torch.testing.assert_close(pred.R_topk, templates.R_templates[torch.arange(len(batch))[:, None], best.indices])
+    assert not torch.allclose(pred.scores, unweighted.scores)  # the prior did something
+    torch.testing.assert_close(plain.scores, again.scores)  # and nothing in the benchmark setting

@@ -152,3 +152,25 @@ def test_pose_reads_a_mirror_head_with_the_reference_flipped(tiny_ckpt, tiny_dat
         prob = (loaded.probabilities(est.encode(ref.image)) + loaded.probabilities(est.encode(ref.image.flip(-1)))) / 2
     assert bank.ref_elevation["read"] == "view_and_mirror"
     assert bank.ref_elevation["elevation_deg"] == pytest.approx(float((prob * loaded.centres_deg).sum()), abs=0.01)
+
+
+def test_log_density_is_a_normal_log_pdf_up_to_a_constant_per_image():
+    """ElevationEstimate.log_density against torch.distributions.Normal (an independent
+    reference): equal up to one constant per image, for (N,) and (B, N) elevations; the std
+    scale widens it; bad shapes and scales are refused."""
+    from nope_pl.models.elevation import ElevationEstimate
+
+    est = ElevationEstimate(elevation_deg=torch.tensor([20.0, 55.0]), std_deg=torch.tensor([4.0, 9.0]),
+                            prob=torch.full((2, 18), 1 / 18))
+    grid = torch.tensor([0.0, 10.0, 30.0, 60.0, 90.0])
+    for scale in (1.0, 2.5):
+        ours = est.log_density(grid, scale)
+        ref = torch.distributions.Normal(est.elevation_deg[:, None], scale * est.std_deg[:, None]).log_prob(grid)
+        diff = ours - ref
+        torch.testing.assert_close(diff, diff[:, :1].expand_as(diff))
+    per_image = torch.stack([grid, grid + 5])
+    torch.testing.assert_close(est.log_density(per_image)[1], est.log_density(grid + 5)[1])
+    with pytest.raises(ValueError, match="for 2 estimates"):
+        est.log_density(torch.zeros(3, 5))
+    with pytest.raises(ValueError, match="std_scale"):
+        est.log_density(grid, 0.0)

@@ -133,3 +133,32 @@ def test_std_scale_widens_the_hypotheses_around_the_same_mean():
     torch.testing.assert_close(log_w, est.hypotheses()[1])  # the same weights
     with pytest.raises(ValueError, match="std_scale 0"):
         est.hypotheses(std_scale=0)
+
+
+def test_a_template_prior_multiplies_the_posterior_of_every_hypothesis():
+    """``log_prior`` (B, N): evidence about the template direction from elsewhere (the query's
+    estimated elevation) multiplies ``w_h exp(-d_hj / T)`` for every hypothesis alike; the
+    plain matcher takes the same prior and ranks its top-k by the posterior."""
+    gen = torch.Generator().manual_seed(5)
+    lat = [torch.randn(N, *SHAPE, generator=gen) for _ in range(2)]
+    R = [torch.stack([_rotz(10 * j + 100 * h) for j in range(N)]) for h in range(2)]
+    query = torch.randn(2, *SHAPE, generator=gen)
+    log_w = torch.tensor([0.6, 0.4]).log()
+    prior = torch.randn(2, N, generator=gen) * 3
+    out = match_pairs_marginal([_banks(lat[0], R[0]), _banks(lat[1], R[1])], log_w, query, k=3,
+                               temperature=0.5, log_prior=prior)
+    plain = match_pairs(_banks(lat[0], R[0]), query, k=3, temperature=0.5, log_prior=prior)
+    for b in range(2):
+        d = torch.stack([((query[b] - lat[h]) ** 2).flatten(1).mean(-1) for h in range(2)])  # (2, N)
+        joint = torch.tensor([0.6, 0.4])[:, None] * torch.exp(-d / 0.5) * prior[b].exp()[None]
+        torch.testing.assert_close(out.prob[b], joint.sum(0) / joint.sum(), rtol=1e-5, atol=1e-6)
+        one = torch.exp(-d[0] / 0.5) * prior[b].exp()
+        one = one / one.sum()
+        torch.testing.assert_close(plain.prob[b], one, rtol=1e-5, atol=1e-6)
+        order = one.argsort(descending=True)[:3]
+        assert plain.topk_idx[b].tolist() == order.tolist()
+        torch.testing.assert_close(plain.topk_scores[b], one[order])
+    zero = match_pairs(_banks(lat[0], R[0]), query, k=3, temperature=0.5, log_prior=torch.zeros(2, N))
+    none = match_pairs(_banks(lat[0], R[0]), query, k=3, temperature=0.5)
+    torch.testing.assert_close(zero.prob, none.prob)
+    assert zero.topk_idx.tolist() == none.topk_idx.tolist()
