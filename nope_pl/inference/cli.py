@@ -19,7 +19,7 @@ from nope_pl.atomic import atomic_path
 from nope_pl.errors import NopeError
 from nope_pl.inference.images import DEFAULT_MARGIN, InputError
 from nope_pl.inference.inputs import PAIR_COLUMNS, PairSpec, RecordViews, read_pairs
-from nope_pl.inference.nope import NOTHING_KNOWN_SETTING
+from nope_pl.inference.nope import NOTHING_KNOWN_SETTING, QUERY_ELEVATION_CHOICES
 from nope_pl.inference.session import TEMPLATE_CHOICES, PoseOptions, PoseSession, option_names
 
 __all__ = ["FLAGS", "build_parser", "main", "options_from_args"]
@@ -180,6 +180,14 @@ def build_parser() -> argparse.ArgumentParser:
         default=False,
         help="bring the query's object to the reference's median brightness before matching "
         "(photos taken at different exposures); pose.json records the gain as exposure_gain",
+    )
+    g.add_argument(
+        "--query-elevation",
+        default="auto",
+        choices=list(QUERY_ELEVATION_CHOICES),
+        help="weigh the templates by the query's elevation, estimated by the same head as the "
+        "reference's (default auto: when nothing is known of the reference; on: also with "
+        "--ref-elevation-deg; off: never); pose.json records it as query_elevation",
     )
     g.add_argument(
         "--no-crop",

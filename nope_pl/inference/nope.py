@@ -25,7 +25,7 @@ import torch
 from torch import Tensor
 
 from nope_pl.data.exposure import match_exposure
-from nope_pl.geometry import assumed_reference_rotation
+from nope_pl.geometry import assumed_reference_rotation, spherical_from_direction
 from nope_pl.inference.checkpoint import read_checkpoint
 from nope_pl.inference.images import DEFAULT_MARGIN, BBox, InputError, PreparedImage, load_image
 from nope_pl.inference.result import PoseResult, RefPoseSource
@@ -46,6 +46,10 @@ ESTIMATED_SETTINGS = ("reference_frame_estimated", "reference_frame_marginal")
 #: what is done when nothing is known of the reference (docs/results.md, "Nothing known of the
 #: reference", gives the measurements and the rule that chose it)
 NOTHING_KNOWN_SETTING = "reference_frame_estimated"
+#: when the query's own estimated elevation weighs the templates (``query_elevation``): ``auto``
+#: with nothing known (the reference elevation estimated; docs/results.md gives the rule that
+#: chose it), ``on`` also when the reference elevation is given, ``off`` never
+QUERY_ELEVATION_CHOICES = ("auto", "on", "off")
 
 
 _BANK_DTYPES = {"float32": None, "bfloat16": torch.bfloat16, "float16": torch.float16}
@@ -101,6 +105,11 @@ class NopePoseEstimator:
         exposure_match: bring each query's object to its reference's median brightness before
             encoding (:func:`nope_pl.data.exposure.match_exposure`); the gain applied is
             reported as ``exposure_gain``.
+        query_elevation: weigh the templates by the query's elevation estimated by the same head
+            (each template puts the query camera at its direction's elevation;
+            :meth:`~nope_pl.models.elevation.ElevationEstimate.log_density`): ``auto`` when the
+            reference elevation was estimated, ``on`` also when it was given, ``off`` never
+            (:data:`QUERY_ELEVATION_CHOICES`). Reported as ``query_elevation`` in the result.
     """
 
     def __init__(
@@ -115,6 +124,7 @@ class NopePoseEstimator:
         elevation_head: str | None = "auto",
         bank_dtype: str = "auto",
         exposure_match: bool = False,
+        query_elevation: str = "auto",
     ) -> None:
         from nope_pl.runtime import preferred_bank_dtype
 
@@ -138,6 +148,9 @@ class NopePoseEstimator:
             temperature = getattr(model, "temperature", None) or "auto"
         self.temperature = temperature
         self.exposure_match = exposure_match
+        if query_elevation not in QUERY_ELEVATION_CHOICES:
+            raise InputError(f"--query-elevation {query_elevation!r}: one of {', '.join(QUERY_ELEVATION_CHOICES)}")
+        self.query_elevation = query_elevation
 
     @classmethod
     def from_checkpoint(
@@ -295,11 +308,12 @@ class NopePoseEstimator:
             image, gains = match_exposure(image, reference.image, mask, reference.mask)
             gain = float(gains[0])
         latent = self.encode(image)
+        log_prior, query_elevation = self._query_prior(ref_bank, image, latent)
         if ref_bank.hypotheses is None:
-            result = match(latent, ref_bank.bank, k=self.k, temperature=self.temperature)
+            result = match(latent, ref_bank.bank, k=self.k, temperature=self.temperature, log_prior=log_prior)
             candidates, R_ref, elevation = ref_bank.bank.R_templates[0], ref_bank.R_ref, ref_bank.ref_elevation
         else:
-            result, R_ref, elevation = self._match_marginal(ref_bank, latent)
+            result, R_ref, elevation = self._match_marginal(ref_bank, latent, log_prior)
             candidates = result.R_directions[0]
         pose = PoseResult.from_match(
             result,
@@ -314,11 +328,30 @@ class NopePoseEstimator:
             ref_pose_source=ref_bank.ref_pose_source,
         )
         pose.ref_elevation = elevation
+        pose.query_elevation = query_elevation
         if gain is not None:
             pose.extras["exposure_gain"] = gain  # query pixels x gain (1: unchanged)
         return pose
 
-    def _match_marginal(self, ref_bank: ReferenceBank, latent: Tensor):
+    def _query_prior(self, ref_bank: ReferenceBank, image: Tensor, latent: Tensor):
+        """(log prior (1, N) over the templates from the query's estimated elevation, its
+        record), or (None, None) where ``query_elevation`` does not apply: no head, templates
+        not standing on a reference elevation, or ``auto`` with the elevation given."""
+        source = (ref_bank.ref_elevation or {}).get("source")
+        wanted = {"auto": ("estimated",), "on": ("estimated", "given"), "off": ()}
+        if self.elevation_head is None or source not in wanted[self.query_elevation] \
+                or ref_bank.template_setting == "benchmark":
+            return None, None
+        mirrored = self.elevation_head.config.mirror_average
+        mirror_latent = self.encode(image.flip(-1)).float() if mirrored else None
+        est = self.elevation_head.estimate(latent.float(), mirror_latent)
+        elevation = 90.0 - torch.rad2deg(spherical_from_direction(ref_bank.directions.float())[1])
+        record = {"elevation_deg": round(float(est.elevation_deg[0]), 2),
+                  "std_deg": round(float(est.std_deg[0]), 2), "head": self.elevation_head_name,
+                  "read": "view_and_mirror" if mirrored else "view"}
+        return est.log_density(elevation.to(latent.device)), record
+
+    def _match_marginal(self, ref_bank: ReferenceBank, latent: Tensor, log_prior: Tensor | None = None):
         """The query against every elevation hypothesis of ``ref_bank``, the hypothesis summed
         out: (result, the assumed R_ref of the top-1's hypothesis, ``ref_elevation`` with each
         hypothesis's posterior and the elevation behind the top-1)."""
@@ -328,7 +361,7 @@ class NopePoseEstimator:
         result = match_pairs_marginal(
             [ReferenceBanks(bank, inverse) for bank in ref_bank.hypotheses],
             ref_bank.hypothesis_log_weight.to(latent.device), latent, k=self.k,
-            temperature=self.temperature)
+            temperature=self.temperature, log_prior=log_prior)
         top1_h = int(result.best_hypothesis[0, result.topk_idx[0, 0]])
         top1_elevation = ref_bank.hypothesis_elevation_deg[top1_h]
         elevation = dict(ref_bank.ref_elevation)

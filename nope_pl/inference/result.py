@@ -81,6 +81,9 @@ class PoseResult:
     #: the reference elevation behind the templates: {"source": known | given | estimated |
     #: none, "elevation_deg", "std_deg" and "head" when estimated}
     ref_elevation: dict | None = None
+    #: the query's own elevation when it weighed the templates (``query_elevation``):
+    #: {"elevation_deg", "std_deg", "head", "read"}; None when it was not used
+    query_elevation: dict | None = None
     extras: dict = field(default_factory=dict)  # e.g. input file names and crop boxes
 
     @classmethod
@@ -234,6 +237,7 @@ class PoseResult:
             "R_ref": mat(self.R_ref),
             "ref_pose_source": self.ref_pose_source,
             "ref_elevation": self.ref_elevation,
+            "query_elevation": self.query_elevation,
             "score": float(self.prob[self.pred_idx]),
             "temperature": self.temperature,
             "topk": topk,

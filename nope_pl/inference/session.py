@@ -34,7 +34,7 @@ from nope_pl.inference.images import (
     load_image,
 )
 from nope_pl.inference.inputs import PairSpec, RecordViews, read_pose_file, read_record
-from nope_pl.inference.nope import ESTIMATED_SETTINGS
+from nope_pl.inference.nope import ESTIMATED_SETTINGS, QUERY_ELEVATION_CHOICES
 from nope_pl.retrieval import resolve_template_setting
 
 __all__ = ["EMBEDDED_IMAGE_SIZE", "PairSpec", "PoseOptions", "PoseSession"]
@@ -58,7 +58,8 @@ class PoseOptions:
     (``auto`` | float32 | bfloat16 | float16), ``template_level`` (icosphere level 0-4), ``topk``,
     ``temperature`` (a float, ``auto``, or None: the model's). Inputs: ``margin`` (crop margin
     per side; None: whole images), ``exposure_match`` (each query brought to its reference's
-    brightness before matching). CAD templates: ``cad`` / ``cad_mesh`` (the mesh to render),
+    brightness before matching), ``query_elevation`` (``auto`` | ``on`` | ``off``: the query's
+    estimated elevation weighs the templates; auto: with nothing known). CAD templates: ``cad`` / ``cad_mesh`` (the mesh to render),
     ``hemisphere``; ``mesh`` for ``check.png``; ``up_axis`` of mesh files; ``record``
     (``SPLIT_DIR:IDX``, a dataset object: mesh, symmetry, view poses). ``figures``: write
     ``pose.png`` / ``check.png`` beside ``pose.json``.
@@ -76,6 +77,7 @@ class PoseOptions:
     temperature: float | str | None = None
     margin: float | None = DEFAULT_MARGIN
     exposure_match: bool = False
+    query_elevation: str = "auto"
     cad: bool = False
     cad_mesh: str | None = None
     mesh: str | None = None
@@ -95,6 +97,9 @@ class PoseOptions:
             raise InputError(f"{n('margin')} {self.margin}: must be >= 0")
         if self.image_size is not None and self.image_size < 1:
             raise InputError(f"{n('image_size')} {self.image_size}: must be positive")
+        if self.query_elevation not in QUERY_ELEVATION_CHOICES:
+            raise InputError(f"{n('query_elevation')} {self.query_elevation!r}: one of "
+                             f"{', '.join(QUERY_ELEVATION_CHOICES)}")
         if self.templates not in TEMPLATE_CHOICES:
             raise InputError(f"{n('templates')} {self.templates!r}: one of {', '.join(TEMPLATE_CHOICES)}")
         return self
@@ -164,6 +169,7 @@ class PoseSession:
                 temperature=temperature,
                 margin=options.margin,
                 exposure_match=options.exposure_match,
+                query_elevation=options.query_elevation,
             )
         self.image_size = self.estimator.image_size
         self._banks: dict[tuple, object] = {}

@@ -72,6 +72,18 @@ for pair in nope_protocol:protocol nope_general:general; do
   cp "$run/results.md" "$OUT/${name}_settings.md"
   cp "$run/results.json" "$OUT/${name}_settings.json"
 done
+# 4b. The same with the query's own elevation as evidence (query_elevation_prior; pose's
+#     default with nothing known since 2026-12-17): hint + estimated, both shipped models.
+for pair in nope_protocol:protocol nope_general:general; do
+  name=${pair%%:*} head=${pair##*:}
+  [ -f "$OUT/${name}_settings_query_prior.json" ] && continue
+  "$PY" -m nope_pl test --ckpt_path "$name" \
+    --model.init_args.test_settings '[reference_frame_hint, reference_frame_estimated]' \
+    --model.init_args.elevation_head "$head" --model.init_args.query_elevation_prior true
+  run=$(ls -td "runs/shipped/$name/test"/version_* | head -1)
+  cp "$run/results.md" "$OUT/${name}_settings_query_prior.md"
+  cp "$run/results.json" "$OUT/${name}_settings_query_prior.json"
+done
 # 5. The elevation estimate's uncertainty marginalised (three hypotheses), each model with its head.
 for pair in nope_protocol:protocol nope_general:general; do
   name=${pair%%:*} head=${pair##*:}

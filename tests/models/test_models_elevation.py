@@ -154,6 +154,43 @@ def test_pose_reads_a_mirror_head_with_the_reference_flipped(tiny_ckpt, tiny_dat
     assert bank.ref_elevation["elevation_deg"] == pytest.approx(float((prob * loaded.centres_deg).sum()), abs=0.01)
 
 
+def test_pose_weighs_templates_by_the_query_elevation_with_nothing_known(tiny_ckpt, tiny_dataset, tmp_path):
+    """``query_elevation``: ``auto`` weighs the templates by the query's estimated elevation
+    (read with the mirror average, like the reference) when the reference elevation was
+    estimated, not when it was given; ``on`` also then; ``off`` never. The distribution is the
+    plain one times the normal density of each template direction's elevation, renormalised."""
+    from nope_pl.inference import NopePoseEstimator, read_checkpoint
+    from nope_pl.inference.images import InputError
+
+    encoder = read_checkpoint(tiny_ckpt).build().encoder
+    torch.manual_seed(2)
+    head = ElevationHead(ElevationConfig(latent_channels=encoder.latent_channels, mirror_average=True))
+    save_head(head, tmp_path / "head", encoder.fingerprint, {})
+    images = tiny_dataset / "unseen" / "images" / "000000"
+    kw = dict(level=0, elevation_head=str(tmp_path / "head"))
+    est = {q: NopePoseEstimator.from_checkpoint(tiny_ckpt, query_elevation=q, **kw) for q in ("auto", "on", "off")}
+    ref, query = est["auto"].load(images / "000000_ref.png"), est["auto"].load(images / "000003_query.png")
+    bank = est["auto"].reference_bank(ref)
+    weighed, plain = est["auto"].match(bank, query), est["off"].match(bank, query)
+    assert plain.query_elevation is None
+    assert weighed.query_elevation["read"] == "view_and_mirror"
+    loaded = est["auto"].elevation_head
+    with torch.no_grad():
+        prob = (loaded.probabilities(est["auto"].encode(query.image))
+                + loaded.probabilities(est["auto"].encode(query.image.flip(-1)))) / 2
+    mean = float((prob * loaded.centres_deg).sum())
+    std = float(((prob * (loaded.centres_deg - mean) ** 2).sum()).sqrt())
+    assert weighed.query_elevation["elevation_deg"] == pytest.approx(mean, abs=0.01)
+    elevation = torch.rad2deg(torch.asin(bank.directions[:, 2].clamp(-1, 1)))
+    expected = plain.prob * torch.distributions.Normal(mean, std).log_prob(elevation).exp()
+    torch.testing.assert_close(weighed.prob, expected / expected.sum(), atol=1e-4, rtol=1e-3)
+    given = est["auto"].reference_bank(ref, ref_polar_deg=60.0)
+    assert est["auto"].match(given, query).query_elevation is None
+    assert est["on"].match(given, query).query_elevation is not None
+    with pytest.raises(InputError, match="--query-elevation 'sometimes'"):
+        NopePoseEstimator.from_checkpoint(tiny_ckpt, query_elevation="sometimes", **kw)
+
+
 def test_log_density_is_a_normal_log_pdf_up_to_a_constant_per_image():
     """ElevationEstimate.log_density against torch.distributions.Normal (an independent
     reference): equal up to one constant per image, for (N,) and (B, N) elevations; the std
