@@ -186,8 +186,8 @@ def build_parser() -> argparse.ArgumentParser:
         default="auto",
         choices=list(QUERY_ELEVATION_CHOICES),
         help="weigh the templates by the query's elevation, estimated by the same head as the "
-        "reference's (default auto: when nothing is known of the reference; on: also with "
-        "--ref-elevation-deg; off: never); pose.json records it as query_elevation",
+        "reference's (default auto: whenever the reference elevation is estimated or given "
+        "with --ref-elevation-deg; off: never); pose.json records it as query_elevation",
     )
     g.add_argument(
         "--no-crop",

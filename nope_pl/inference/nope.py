@@ -47,9 +47,9 @@ ESTIMATED_SETTINGS = ("reference_frame_estimated", "reference_frame_marginal")
 #: reference", gives the measurements and the rule that chose it)
 NOTHING_KNOWN_SETTING = "reference_frame_estimated"
 #: when the query's own estimated elevation weighs the templates (``query_elevation``): ``auto``
-#: with nothing known (the reference elevation estimated; docs/results.md gives the rule that
-#: chose it), ``on`` also when the reference elevation is given, ``off`` never
-QUERY_ELEVATION_CHOICES = ("auto", "on", "off")
+#: whenever the templates stand on a reference elevation, estimated or given, and a head is
+#: loaded (docs/results.md gives the rules that chose it), ``off`` never
+QUERY_ELEVATION_CHOICES = ("auto", "off")
 
 
 _BANK_DTYPES = {"float32": None, "bfloat16": torch.bfloat16, "float16": torch.float16}
@@ -108,8 +108,9 @@ class NopePoseEstimator:
         query_elevation: weigh the templates by the query's elevation estimated by the same head
             (each template puts the query camera at its direction's elevation;
             :meth:`~nope_pl.models.elevation.ElevationEstimate.log_density`): ``auto`` when the
-            reference elevation was estimated, ``on`` also when it was given, ``off`` never
-            (:data:`QUERY_ELEVATION_CHOICES`). Reported as ``query_elevation`` in the result.
+            reference elevation was estimated or given (not with a known pose or the full-sphere
+            templates), ``off`` never (:data:`QUERY_ELEVATION_CHOICES`). Reported as
+            ``query_elevation`` in the result.
     """
 
     def __init__(
@@ -335,12 +336,11 @@ class NopePoseEstimator:
 
     def _query_prior(self, ref_bank: ReferenceBank, image: Tensor, latent: Tensor):
         """(log prior (1, N) over the templates from the query's estimated elevation, its
-        record), or (None, None) where ``query_elevation`` does not apply: no head, templates
-        not standing on a reference elevation, or ``auto`` with the elevation given."""
+        record), or (None, None) where ``query_elevation`` does not apply: ``off``, no head, or
+        templates not standing on a reference elevation (a known pose, or none at all)."""
         source = (ref_bank.ref_elevation or {}).get("source")
-        wanted = {"auto": ("estimated",), "on": ("estimated", "given"), "off": ()}
-        if self.elevation_head is None or source not in wanted[self.query_elevation] \
-                or ref_bank.template_setting == "benchmark":
+        if self.query_elevation == "off" or self.elevation_head is None \
+                or source not in ("estimated", "given"):
             return None, None
         mirrored = self.elevation_head.config.mirror_average
         mirror_latent = self.encode(image.flip(-1)).float() if mirrored else None

@@ -58,8 +58,8 @@ class PoseOptions:
     (``auto`` | float32 | bfloat16 | float16), ``template_level`` (icosphere level 0-4), ``topk``,
     ``temperature`` (a float, ``auto``, or None: the model's). Inputs: ``margin`` (crop margin
     per side; None: whole images), ``exposure_match`` (each query brought to its reference's
-    brightness before matching), ``query_elevation`` (``auto`` | ``on`` | ``off``: the query's
-    estimated elevation weighs the templates; auto: with nothing known). CAD templates: ``cad`` / ``cad_mesh`` (the mesh to render),
+    brightness before matching), ``query_elevation`` (``auto`` | ``off``: the query's
+    estimated elevation weighs the templates when the reference elevation is estimated or given). CAD templates: ``cad`` / ``cad_mesh`` (the mesh to render),
     ``hemisphere``; ``mesh`` for ``check.png``; ``up_axis`` of mesh files; ``record``
     (``SPLIT_DIR:IDX``, a dataset object: mesh, symmetry, view poses). ``figures``: write
     ``pose.png`` / ``check.png`` beside ``pose.json``.

@@ -157,8 +157,8 @@ def test_pose_reads_a_mirror_head_with_the_reference_flipped(tiny_ckpt, tiny_dat
 def test_pose_weighs_templates_by_the_query_elevation_with_nothing_known(tiny_ckpt, tiny_dataset, tmp_path):
     """``query_elevation``: ``auto`` weighs the templates by the query's estimated elevation
     (read with the mirror average, like the reference) when the reference elevation was
-    estimated, not when it was given; ``on`` also then; ``off`` never. The distribution is the
-    plain one times the normal density of each template direction's elevation, renormalised."""
+    estimated or given, not with a known pose; ``off`` never. The distribution is the plain
+    one times the normal density of each template direction's elevation, renormalised."""
     from nope_pl.inference import NopePoseEstimator, read_checkpoint
     from nope_pl.inference.images import InputError
 
@@ -168,7 +168,7 @@ def test_pose_weighs_templates_by_the_query_elevation_with_nothing_known(tiny_ck
     save_head(head, tmp_path / "head", encoder.fingerprint, {})
     images = tiny_dataset / "unseen" / "images" / "000000"
     kw = dict(level=0, elevation_head=str(tmp_path / "head"))
-    est = {q: NopePoseEstimator.from_checkpoint(tiny_ckpt, query_elevation=q, **kw) for q in ("auto", "on", "off")}
+    est = {q: NopePoseEstimator.from_checkpoint(tiny_ckpt, query_elevation=q, **kw) for q in ("auto", "off")}
     ref, query = est["auto"].load(images / "000000_ref.png"), est["auto"].load(images / "000003_query.png")
     bank = est["auto"].reference_bank(ref)
     weighed, plain = est["auto"].match(bank, query), est["off"].match(bank, query)
@@ -185,8 +185,13 @@ def test_pose_weighs_templates_by_the_query_elevation_with_nothing_known(tiny_ck
     expected = plain.prob * torch.distributions.Normal(mean, std).log_prob(elevation).exp()
     torch.testing.assert_close(weighed.prob, expected / expected.sum(), atol=1e-4, rtol=1e-3)
     given = est["auto"].reference_bank(ref, ref_polar_deg=60.0)
-    assert est["auto"].match(given, query).query_elevation is None
-    assert est["on"].match(given, query).query_elevation is not None
+    assert est["auto"].match(given, query).query_elevation is not None
+    assert est["off"].match(given, query).query_elevation is None
+    from nope_pl.geometry import camera_position_from_spherical, look_at
+
+    R_ref = look_at(camera_position_from_spherical(torch.tensor(0.5), torch.tensor(1.0), 1.0))[:3, :3]
+    known = est["auto"].reference_bank(ref, R_ref=R_ref)  # benchmark templates: not touched
+    assert est["auto"].match(known, query).query_elevation is None
     with pytest.raises(InputError, match="--query-elevation 'sometimes'"):
         NopePoseEstimator.from_checkpoint(tiny_ckpt, query_elevation="sometimes", **kw)
 
