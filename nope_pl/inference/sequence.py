@@ -136,6 +136,9 @@ def track(
             # reference_frame_marginal: the elevation hypothesis this frame's answer stands on
             **({"ref_elevation_deg": result.ref_elevation["top1_elevation_deg"]}
                if "top1_elevation_deg" in (result.ref_elevation or {}) else {}),
+            # the frame's own estimated elevation, where it weighed the templates (query_elevation)
+            **({"query_elevation_deg": result.query_elevation["elevation_deg"]}
+               if result.query_elevation else {}),
             "warnings": list(prepared.warnings),
         })
         counter.update(1)

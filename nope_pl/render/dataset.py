@@ -562,6 +562,9 @@ def _run(todo, image_size: int, supersample: int, workers: int, progress: bool) 
         return failures
     bar = Progress(len(todo), "render", "obj", disable=not progress)
     if workers <= 0:
+        # in this process: the one-thread setting of a worker must not outlive the render (a
+        # `fit` that renders its data in-process would otherwise train on one thread)
+        threads = (torch.get_num_threads(), cv2.getNumThreads())
         _worker_init(image_size, supersample)
         try:
             for task in todo:
@@ -571,6 +574,8 @@ def _run(todo, image_size: int, supersample: int, workers: int, progress: bool) 
                 bar.update(1)
         finally:
             _WORKER.pop("renderer").release()
+            torch.set_num_threads(threads[0])
+            cv2.setNumThreads(threads[1])
     else:
         ctx = mp.get_context(_start_method())
         chunk = max(1, min(8, len(todo) // (4 * workers)))

@@ -17,6 +17,7 @@ import random
 import subprocess
 from pathlib import Path
 
+from nope_pl.atomic import atomic_write_text
 from nope_pl.lit.resume import read_metrics_history
 from nope_pl.render import TRAIN_CATEGORIES, UNSEEN_CATEGORIES
 
@@ -64,7 +65,7 @@ def fit_fold(fold_dir: Path, configs: list[str], held_out: list[str], python: st
     fold_dir.mkdir(parents=True, exist_ok=True)
     overlay = fold_dir / "overlay.yaml"
     model = f"model:\n  init_args:\n{extra_init_args}" if extra_init_args else ""
-    overlay.write_text(
+    atomic_write_text(overlay,
         "trainer:\n"
         f"  default_root_dir: {fold_dir}\n"
         "  logger:\n"

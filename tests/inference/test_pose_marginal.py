@@ -35,9 +35,11 @@ def _views(tiny_dataset):
 
 def test_the_marginal_is_the_given_elevation_banks_weighted_by_hand(tiny_ckpt, tiny_dataset, head):
     """Independent of ``match_pairs_marginal``: each hypothesis's bank is rebuilt through the
-    given-elevation path, and the posterior is written out from its distances."""
+    given-elevation path, and the posterior is written out from its distances (the query's
+    own elevation off: it is tested with the plain matcher and in the retrieval tests)."""
     est = NopePoseEstimator.from_checkpoint(tiny_ckpt, level=0, k=3, temperature=T,
-                                            elevation_head=str(head), bank_dtype="float32")
+                                            elevation_head=str(head), bank_dtype="float32",
+                                            query_elevation="off")
     ref_path, queries = _views(tiny_dataset)
     ref = est.load(ref_path)
     bank = est.reference_bank(ref, estimated_setting="reference_frame_marginal")

@@ -239,3 +239,19 @@ def test_the_manifest_records_a_general_render(tmp_path):
     assert "mug" in {r["category_name"] for r in records}  # an unseen category, in train
     with pytest.raises(ValueError, match="other settings"):
         _render(out, objects_per_category={"train": 1})  # a protocol render into it
+
+
+@needs_gl
+def test_an_in_process_render_gives_the_threads_back(tmp_path):
+    """workers=0 renders in this process with a worker's one-thread setting; afterwards torch
+    has its threads again (a `fit` that renders its data in-process trains at full speed)."""
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        _render(tmp_path / "ds", objects_per_category={"train": 1}, categories=["chair"],
+                splits=["train"])
+        assert torch.get_num_threads() == 2
+    finally:
+        torch.set_num_threads(before)
