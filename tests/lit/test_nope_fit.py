@@ -81,18 +81,13 @@ def test_reference_polar_angle_of_look_at_cameras():
     torch.testing.assert_close(camera_polar_deg(R), polar, atol=1e-3, rtol=0)
 
 
-def test_nothing_known_reads_a_mirror_head_with_the_flipped_references(fake_dataset, tmp_path):
-    """An elevation head read with the mirror average (ElevationConfig.mirror_average): ``test``
-    attaches the latents of every view flipped left-right, and the reference elevation used by
-    ``reference_frame_estimated`` is the head's distribution averaged over the reference and
-    its flip, computed here by hand from freshly encoded images."""
-    from nope_pl.data.dataset import load_rgba, rgba_to_tensors, view_image_path
+def _test_with_mirror_head(model, fake_dataset, tmp_path, seed):
+    """Save a random mirror-read elevation head at ``tmp_path / "head"`` for ``model``'s
+    encoder, run ``test`` on the fake dataset (which attaches the flipped views' latents), and
+    return the DataModule."""
     from nope_pl.models.elevation import ElevationConfig, ElevationHead, save_head
 
-    ae = write_tiny_autoencoder(tmp_path / "ae")
-    model = NopeModule(unet=tiny_unet_config(), encoder=str(ae), test_template_level=0,
-                       test_settings=["reference_frame_estimated"], elevation_head=str(tmp_path / "head"))
-    torch.manual_seed(3)
+    torch.manual_seed(seed)
     head = ElevationHead(ElevationConfig(latent_channels=model.encoder.latent_channels,
                                          mirror_average=True))
     save_head(head, tmp_path / "head", model.encoder.fingerprint, {})
@@ -101,6 +96,20 @@ def test_nothing_known_reads_a_mirror_head_with_the_flipped_references(fake_data
     trainer = pl.Trainer(logger=False, enable_progress_bar=False, default_root_dir=tmp_path,
                          callbacks=[ResultsWriter()], enable_model_summary=False)
     trainer.test(model, dm)
+    return dm
+
+
+def test_nothing_known_reads_a_mirror_head_with_the_flipped_references(fake_dataset, tmp_path):
+    """An elevation head read with the mirror average (ElevationConfig.mirror_average): ``test``
+    attaches the latents of every view flipped left-right, and the reference elevation used by
+    ``reference_frame_estimated`` is the head's distribution averaged over the reference and
+    its flip, computed here by hand from freshly encoded images."""
+    from nope_pl.data.dataset import load_rgba, rgba_to_tensors, view_image_path
+
+    ae = write_tiny_autoencoder(tmp_path / "ae")
+    model = NopeModule(unet=tiny_unet_config(), encoder=str(ae), test_template_level=0,
+                       test_settings=["reference_frame_estimated"], elevation_head=str(tmp_path / "head"))
+    dm = _test_with_mirror_head(model, fake_dataset, tmp_path, seed=3)
     assert set(dm.mirror_latents) == set(dm.latents)
     assert json.loads((tmp_path / "results.json").read_text())["settings"]["reference_frame_estimated"]
 
@@ -131,7 +140,6 @@ def test_query_elevation_prior_weighs_templates_by_the_query_camera_elevation(fa
     its direction's elevation (the query camera's, in the frame the reference elevation set up)
     under that estimate; computed here by hand from the distances and a normal's log pdf. The
     benchmark setting is not touched; without a head the option is refused."""
-    from nope_pl.models.elevation import ElevationConfig, ElevationHead, save_head
     from nope_pl.retrieval.matching import resolve_temperature, squared_l2_distances
 
     ae = write_tiny_autoencoder(tmp_path / "ae")
@@ -141,15 +149,7 @@ def test_query_elevation_prior_weighs_templates_by_the_query_camera_elevation(fa
     model = NopeModule(**kwargs, test_settings=["benchmark", "reference_frame_estimated"],
                        elevation_head=str(tmp_path / "head"), query_elevation_prior=True,
                        query_elevation_std_scale=2.0)
-    torch.manual_seed(4)
-    head = ElevationHead(ElevationConfig(latent_channels=model.encoder.latent_channels,
-                                         mirror_average=True))
-    save_head(head, tmp_path / "head", model.encoder.fingerprint, {})
-    dm = PairDataModule(root=str(fake_dataset), image_size=16, batch_size=16, eval_batch_size=25,
-                        serve_images=False)
-    trainer = pl.Trainer(logger=False, enable_progress_bar=False, default_root_dir=tmp_path,
-                         callbacks=[ResultsWriter()], enable_model_summary=False)
-    trainer.test(model, dm)  # attaches the flipped latents: the queries' are read as well
+    dm = _test_with_mirror_head(model, fake_dataset, tmp_path, seed=4)  # the queries' flips too
     batch = collate_pairs([dm.eval_dataset("unseen")[i] for i in range(0, 50, 5)])
     assert batch.query_latent_mirror is not None
     model.eval()
