@@ -44,8 +44,7 @@ def main(argv: list[str] | None = None) -> int:
     model = load_pose_module(materialize(a.ckpt) if is_shipped(a.ckpt) else a.ckpt).eval()
     dm = PairDataModule(root=a.data_root, image_size=64, eval_splits=[a.split], eval_batch_size=125)
     dm.setup("test")
-    dm.attach_latents(model.encoder, mirrored=True)
-    flipped = dm.mirror_latents[a.split]
+    dm.attach_latents(model.encoder, mirrored=True)  # batches carry the flipped views' latents
     hits = {"pair": 0, "flipped pair": 0, "summed distances": 0}
     n, start = 0, time.time()
     loaders = dm.test_dataloader()
@@ -57,9 +56,8 @@ def main(argv: list[str] | None = None) -> int:
         mirrored = TemplateSet(FLIP @ templates.R_templates @ FLIP, templates.directions)
         d_pair = match_pairs(build_reference_banks(model.unet, batch.ref_latent, templates, key, 256),
                              batch.query_latent, 1).distances
-        d_flip = match_pairs(build_reference_banks(
-            model.unet, flipped[batch.object_idx, batch.view_idx[:, 0]].float(), mirrored, key, 256),
-            flipped[batch.object_idx, batch.view_idx[:, 1]].float(), 1).distances
+        d_flip = match_pairs(build_reference_banks(model.unet, batch.ref_latent_mirror, mirrored, key, 256),
+                             batch.query_latent_mirror, 1).distances
         rows = torch.arange(len(batch))
         for name, d in (("pair", d_pair), ("flipped pair", d_flip), ("summed distances", d_pair + d_flip)):
             R = templates.R_templates[rows, d.argmin(-1)]

@@ -25,7 +25,7 @@ import torch
 from torch import Tensor
 
 from nope_pl.data.exposure import match_exposure
-from nope_pl.geometry import assumed_reference_rotation, spherical_from_direction
+from nope_pl.geometry import assumed_reference_rotation
 from nope_pl.inference.checkpoint import read_checkpoint
 from nope_pl.inference.images import DEFAULT_MARGIN, BBox, InputError, PreparedImage, load_image
 from nope_pl.inference.result import PoseResult, RefPoseSource
@@ -345,11 +345,10 @@ class NopePoseEstimator:
         mirrored = self.elevation_head.config.mirror_average
         mirror_latent = self.encode(image.flip(-1)).float() if mirrored else None
         est = self.elevation_head.estimate(latent.float(), mirror_latent)
-        elevation = 90.0 - torch.rad2deg(spherical_from_direction(ref_bank.directions.float())[1])
         record = {"elevation_deg": round(float(est.elevation_deg[0]), 2),
                   "std_deg": round(float(est.std_deg[0]), 2), "head": self.elevation_head_name,
                   "read": "view_and_mirror" if mirrored else "view"}
-        return est.log_density(elevation.to(latent.device)), record
+        return est.template_log_prior(ref_bank.directions.to(latent.device)), record
 
     def _match_marginal(self, ref_bank: ReferenceBank, latent: Tensor, log_prior: Tensor | None = None):
         """The query against every elevation hypothesis of ``ref_bank``, the hypothesis summed

@@ -17,7 +17,6 @@ import torch
 import torch.nn.functional as F
 
 from nope_pl.data.batch import PairBatch
-from nope_pl.geometry.conventions import spherical_from_direction
 from nope_pl.lit.base import PoseModule, PosePrediction
 from nope_pl.lit.frozen import ReferencesFrozenEncoder
 from nope_pl.lit.schedule import total_training_steps, warmup_cosine_scheduler
@@ -257,7 +256,7 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
         (``reference_frame_hint`` takes each reference's true elevation as the hint,
         ``reference_frame_estimated`` the elevation head's estimate from ``ref_latent``)."""
         if setting == "reference_frame_estimated":
-            polar = self.estimate_elevation(ref_latent, self.reference_mirror_latent(batch)).polar_deg
+            polar = self.estimate_elevation(ref_latent, self.flipped_latent(batch)).polar_deg
             polar = (polar * 10).round() / 10  # 0.1 degree: identical references share templates
             return templates_for("reference_frame_hint", level, polar_deg=polar.tolist(),
                                  batch_size=len(batch), dtype=batch.R_ref.dtype)
@@ -282,7 +281,7 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
         mirror = None if mirror_latent is None else mirror_latent.float()
         return head.to(latent.device).estimate(latent.float(), mirror)
 
-    def reference_mirror_latent(self, batch: PairBatch, side: str = "ref") -> torch.Tensor | None:
+    def flipped_latent(self, batch: PairBatch, side: str = "ref") -> torch.Tensor | None:
         """The latents of the batch's references (``side="query"``: queries) flipped left-right
         when the elevation head is read with the mirror average (cached, else encoded from the
         served images), else None."""
@@ -303,9 +302,8 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
         (B, N, 3): the template grid in the frame the reference elevation set up (+z up)."""
         if not self.query_elevation_prior or setting not in _ON_ELEVATION:
             return None
-        estimate = self.estimate_elevation(query_latent, self.reference_mirror_latent(batch, "query"))
-        elevation = 90.0 - torch.rad2deg(spherical_from_direction(directions.float())[1])
-        return estimate.log_density(elevation, self.query_elevation_std_scale)
+        estimate = self.estimate_elevation(query_latent, self.flipped_latent(batch, "query"))
+        return estimate.template_log_prior(directions, self.query_elevation_std_scale)
 
     def reference_banks(
         self, batch: PairBatch, ref_latent: torch.Tensor, setting: str
@@ -332,7 +330,7 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
 
         if setting == "reference_frame_marginal":
             elevations, log_weight = self.estimate_elevation(
-                ref_latent, self.reference_mirror_latent(batch)).hypotheses(
+                ref_latent, self.flipped_latent(batch)).hypotheses(
                 self.elevation_std_scale)
             polar = ((90.0 - elevations) * 10).round() / 10  # (B, 3), 0.1 degree as above
             result = ([banks_of(templates_for("reference_frame_hint", level, polar_deg=polar[:, h].tolist(),

@@ -25,6 +25,7 @@ import torch
 from torch import Tensor, nn
 
 from nope_pl.errors import CheckpointError
+from nope_pl.geometry.conventions import spherical_from_direction
 
 __all__ = [
     "SHIPPED_HEADS",
@@ -106,7 +107,7 @@ class ElevationEstimate:
         What template matching adds for the QUERY's estimate with nothing known
         (``query_elevation_prior``): template ``j`` puts the query camera at the elevation of
         its direction, so ``log_density(elevation of the directions)`` is a log prior over the
-        templates (:func:`nope_pl.retrieval.matching.match`).
+        templates (:meth:`template_log_prior`, :func:`nope_pl.retrieval.matching.match`).
         """
         if not std_scale > 0:
             raise ValueError(f"std_scale {std_scale}: must be positive")
@@ -116,6 +117,12 @@ class ElevationEstimate:
                              f"{self.elevation_deg.shape[0]} estimates: give (N,) or (B, N)")
         std = (self.std_deg * std_scale).clamp_min(1e-3)[:, None]
         return -0.5 * ((elevation_deg - self.elevation_deg[:, None]) / std) ** 2
+
+    def template_log_prior(self, directions: Tensor, std_scale: float = 1.0) -> Tensor:
+        """(B, N) log prior over templates whose camera directions (N, 3) or (B, N, 3), in a
+        frame with +z up, put the camera at their elevation: :meth:`log_density` of it."""
+        polar = spherical_from_direction(directions.float())[1]
+        return self.log_density(90.0 - torch.rad2deg(polar), std_scale)
 
 
 def _block(c_in: int, c_out: int, stride: int) -> nn.Sequential:

@@ -30,6 +30,7 @@ import json
 import sys
 from pathlib import Path
 
+from nope_pl.atomic import atomic_write_text
 from nope_pl.sweeps.category_cv import category_folds, fit_fold, last_val, recorded_folds
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -62,12 +63,13 @@ def summarise(name: str, configs: list[str], rows: list[dict], n_folds: int, out
     complete = len(rows) == n_folds
     mean = {key: round(sum(r[key] for r in rows) / len(rows), 2) for _, key in COLUMNS}
     out.mkdir(parents=True, exist_ok=True)
-    (out / f"{name}.json").write_text(json.dumps(
+    # the JSON is the study's state (a fresh clone resumes from it): written atomically
+    atomic_write_text(out / f"{name}.json", json.dumps(
         {"recipe": name, "configs": configs, "complete": complete, "n_folds": n_folds,
          "folds": rows, "mean": mean if complete else None}, indent=2) + "\n")
-    title = (f"{n_folds} folds" if complete
-             else f"INCOMPLETE, {len(rows)} of {n_folds} folds (no verdict until all are in)")
-    lines = [f"# NOPE recipe `{name}`: training categories held out, {title}", "",
+    extent = (f"{n_folds} folds" if complete
+              else f"INCOMPLETE, {len(rows)} of {n_folds} folds (no verdict until all are in)")
+    lines = [f"# NOPE recipe `{name}`: training categories held out, {extent}", "",
              "configs: " + " + ".join(f"`{c}`" for c in configs), "",
              "Last validation of each fold (the recipe's validation templates); Acc in %, median in degrees.", "",
              "| fold | held-out categories | " + " | ".join(title for title, _ in COLUMNS) + " |",
@@ -77,7 +79,7 @@ def summarise(name: str, configs: list[str], rows: list[dict], n_folds: int, out
         lines.append(f"| {r['fold']} | {', '.join(r['held_out_categories'])} | "
                      + " | ".join(f"{r[key]:.2f}" for _, key in COLUMNS) + " |")
     text = "\n".join(lines) + "\n"
-    (out / f"{name}.md").write_text(text)
+    atomic_write_text(out / f"{name}.md", text)
     return text
 
 

@@ -124,14 +124,14 @@ def test_nothing_known_reads_a_mirror_head_with_the_flipped_references(fake_data
         loaded = model.elevation_head
         prob = (torch.softmax(loaded(model.encoder.encode(images)), -1) + torch.softmax(loaded(flipped), -1)) / 2
         expected = 90.0 - (prob * loaded.centres_deg).sum(-1)
-        polar = model.estimate_elevation(batch.ref_latent, model.reference_mirror_latent(batch)).polar_deg
+        polar = model.estimate_elevation(batch.ref_latent, model.flipped_latent(batch)).polar_deg
     torch.testing.assert_close(polar, expected, atol=1e-4, rtol=1e-4)
     # the served images stand in for the cached flipped latents; without either, a clear error
     batch.ref_image, batch.ref_latent_mirror = images, None
-    torch.testing.assert_close(model.reference_mirror_latent(batch), flipped, atol=1e-5, rtol=1e-4)
+    torch.testing.assert_close(model.flipped_latent(batch), flipped, atol=1e-5, rtol=1e-4)
     batch.ref_image = None
     with pytest.raises(ValueError, match="read with the mirror average"):
-        model.reference_mirror_latent(batch)
+        model.flipped_latent(batch)
 
 
 def test_query_elevation_prior_weighs_templates_by_the_query_camera_elevation(fake_dataset, tmp_path):
