@@ -11,4 +11,5 @@ model:
     val_template_level: 0
     test_template_level: 2
     chunk_size: 512
-    bank_dtype: bfloat16
+    # bfloat16 where the GPU (or CPU) computes it natively, else float16 / float32
+    bank_dtype: auto

@@ -45,6 +45,9 @@ class ResultsWriter(pl.Callback):
         payload = {
             "model": type(pl_module).__name__,
             "checkpoint": trainer.ckpt_path,
+            # the template bank's precision (``bank_dtype: auto`` resolved for the machine)
+            **({"bank_dtype": pl_module.resolved_bank_dtype()}
+               if hasattr(pl_module, "resolved_bank_dtype") else {}),
             "settings": {s: results_to_json(r) for s, r in results.items()},
         }
         atomic_write_json(out / "results.json", payload)

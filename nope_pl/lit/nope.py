@@ -82,7 +82,11 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
             Needs ``elevation_head``; the other settings are not affected.
         temperature: softmax temperature on mean squared latent distances (None: adaptive).
         chunk_size: U-Net items per forward pass when predicting template latents.
-        bank_dtype: precision of template prediction: float32, float16 or bfloat16.
+        bank_dtype: precision of template prediction: float32, float16, bfloat16 or ``auto``
+            (bfloat16 where the CPU or GPU the module runs on computes it natively, else float32
+            on a CPU and float16 on an older GPU: :func:`nope_pl.runtime.preferred_bank_dtype`,
+            chosen at the first bank and logged). float32 by default, so tables are the same
+            on every machine.
         use_latent_cache: encode every dataset image once (cached on disk) instead of per step.
         init_weights: start ``fit`` from this model's U-Net weights (a checkpoint file or a
             shipped model's name, e.g. ``nope_protocol``) instead of a random initialisation;
@@ -115,7 +119,7 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
         query_elevation_std_scale: float = 1.0,
         temperature: float | None = None,
         chunk_size: int = 1024,
-        bank_dtype: Literal["float32", "float16", "bfloat16"] = "float32",
+        bank_dtype: Literal["float32", "float16", "bfloat16", "auto"] = "float32",
         use_latent_cache: bool = True,
         topk: tuple[int, ...] = (1, 3, 5),
         thresholds_deg: tuple[float, ...] = (15.0, 30.0),
@@ -161,7 +165,9 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
         self.query_elevation_std_scale = float(query_elevation_std_scale)
         self.__dict__["_elevation_head"] = None  # loaded on first use; not part of the weights
         self.temperature, self.chunk_size = temperature, chunk_size
-        self.bank_dtype = _DTYPES[bank_dtype]
+        if bank_dtype != "auto" and bank_dtype not in _DTYPES:
+            raise ValueError(f"bank_dtype {bank_dtype!r}: expected auto, {', '.join(_DTYPES)}")
+        self.bank_dtype_choice = bank_dtype
         self.use_latent_cache = use_latent_cache
         self.init_weights = init_weights
 
@@ -305,6 +311,16 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
         estimate = self.estimate_elevation(query_latent, self.flipped_latent(batch, "query"))
         return estimate.template_log_prior(directions, self.query_elevation_std_scale)
 
+    def resolved_bank_dtype(self) -> str:
+        """The bank precision in use: ``bank_dtype``, with ``auto`` resolved for this module's
+        device the first time (and said once in the log)."""
+        if self.bank_dtype_choice == "auto":
+            from nope_pl.runtime import preferred_bank_dtype
+
+            self.bank_dtype_choice = preferred_bank_dtype(self.device)
+            log.info("bank_dtype auto: %s on %s", self.bank_dtype_choice, self.device)
+        return self.bank_dtype_choice
+
     def reference_banks(
         self, batch: PairBatch, ref_latent: torch.Tensor, setting: str
     ) -> ReferenceBanks | tuple[list[ReferenceBanks], torch.Tensor]:
@@ -325,7 +341,8 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
 
         def banks_of(templates: TemplateSet) -> ReferenceBanks:
             return build_reference_banks(
-                self.unet, ref_latent, templates, ref_key, self.chunk_size, self.bank_dtype
+                self.unet, ref_latent, templates, ref_key, self.chunk_size,
+                _DTYPES[self.resolved_bank_dtype()],
             )
 
         if setting == "reference_frame_marginal":

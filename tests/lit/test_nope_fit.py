@@ -72,6 +72,26 @@ def test_test_writes_table1_for_each_template_setting(setup):
     md = (tmp_path / "results.md").read_text()
     assert "top1 acc30" in md and "top5 median" in md and "unseen mean" in md
     assert (tmp_path / "results.csv").read_text().startswith("setting,metric,")
+    assert results["bank_dtype"] == "float32"  # test's default: the same tables on every machine
+
+
+@pytest.mark.parametrize("native, expected", [(True, "bfloat16"), (False, "float32")])
+def test_bank_dtype_auto_follows_the_cpu(fake_dataset, tmp_path, monkeypatch, native, expected):
+    """``bank_dtype: auto`` is bfloat16 only on a CPU that computes it natively (without it,
+    bfloat16 is about 2x SLOWER than float32); chosen at the first bank and recorded."""
+    import nope_pl.runtime
+
+    monkeypatch.setattr(nope_pl.runtime, "native_bf16_cpu", lambda: native)
+    ae = write_tiny_autoencoder(tmp_path / "ae")
+    model = NopeModule(unet=tiny_unet_config(), encoder=str(ae), test_template_level=0,
+                       test_settings=["benchmark"], bank_dtype="auto")
+    dm = PairDataModule(root=str(fake_dataset), image_size=16, eval_batch_size=25, serve_images=False)
+    trainer = pl.Trainer(logger=False, enable_progress_bar=False, default_root_dir=tmp_path,
+                         callbacks=[ResultsWriter()], enable_model_summary=False, limit_test_batches=1)
+    trainer.test(model, dm)
+    assert json.loads((tmp_path / "results.json").read_text())["bank_dtype"] == expected
+    with pytest.raises(ValueError, match="bank_dtype 'bf16'"):
+        NopeModule(unet=tiny_unet_config(), encoder=str(ae), bank_dtype="bf16")
 
 
 def test_reference_polar_angle_of_look_at_cameras():

@@ -59,7 +59,7 @@ model:
     val_template_level: 0
     test_template_level: 2
     chunk_size: 512
-    bank_dtype: bfloat16
+    bank_dtype: auto  # was bfloat16; auto picks it where the machine computes it natively
 data:
   class_path: nope_pl.data.datamodule.PairDataModule
   init_args:
