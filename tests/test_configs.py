@@ -79,10 +79,9 @@ def test_config_runs_one_batch(configs, fake_dataset, tmp_path):
     if model_class.endswith("NopeModule"):
         ae = write_tiny_autoencoder(tmp_path / "ae")
         overrides += [f"--model.init_args.encoder={ae}", "--model.init_args.encoder_subfolder=null",
-                      "--model.init_args.val_template_level=0", "--model.init_args.unet.latent_size=16",
-                      # a CPU without native bfloat16 (the paper config's bank precision) takes
-                      # many minutes for its one validation batch; the precision is tested elsewhere
-                      "--model.init_args.bank_dtype=float32"]
+                      "--model.init_args.val_template_level=0", "--model.init_args.unet.latent_size=16"]
+        # the paper config's bank_dtype is auto: float32 on a CPU without native bfloat16 (in
+        # bfloat16 there its one validation batch took 20+ minutes)
     if model_class.endswith("PizzaModule"):
         overrides += ["--model.init_args.backbone_weights_path=null"]
     config_args = [arg for c in configs for arg in ("--config", str(c))]
