@@ -26,6 +26,7 @@ import multiprocessing as mp
 import os
 import shutil
 import sys
+import time
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -81,8 +82,11 @@ NUM_REF_VIEWS = VIEWS_PER_KIND  # the layout (nope_pl.data.format) fixes both
 NUM_QUERY_VIEWS = VIEWS_PER_KIND
 #: Bumped whenever generators or rendering change what a seed produces.
 GENERATOR_VERSION = 1
-#: Seconds to wait for the next finished object before declaring a worker stuck.
+#: Seconds to wait for the next finished object before declaring a worker stuck (time the
+#: render was stopped, e.g. ``kill -STOP`` or a suspended machine, does not count).
 TASK_TIMEOUT_S = 600
+#: The watchdog's polling slice, seconds.
+_POLL_S = 5.0
 #: A view fails when the object covers less than this fraction of the image.
 MIN_MASK_FRACTION = 0.002
 
@@ -586,7 +590,7 @@ def _run(todo, image_size: int, supersample: int, workers: int, progress: bool) 
             results = pool.imap_unordered(_worker_chunk, chunks)  # chunksize 1: has a timeout
             for _ in range(len(chunks)):
                 try:
-                    done = results.next(timeout=TASK_TIMEOUT_S)
+                    done = next_result(results, TASK_TIMEOUT_S)
                 except mp.TimeoutError:
                     raise RuntimeError(
                         f"no object finished in {TASK_TIMEOUT_S} s: a worker is stuck (a GL "
@@ -597,6 +601,26 @@ def _run(todo, image_size: int, supersample: int, workers: int, progress: bool) 
                 bar.update(len(done))
     bar.close()
     return failures
+
+
+def next_result(results, timeout_s: float, poll_s: float = _POLL_S, clock=time.monotonic):
+    """The next result of a pool's ``imap`` iterator, or :class:`multiprocessing.TimeoutError`
+    once the workers have had ``timeout_s`` seconds of running time without finishing one.
+
+    The wait is cut into ``poll_s`` slices and a slice counts for at most twice its length: a
+    render whose processes were stopped (``kill -STOP`` while a benchmark runs, a suspended
+    laptop) wakes up long after one slice began, and that time is not the workers' fault; a
+    single ``next(timeout=600)`` declared such a render stuck the moment it was continued.
+    """
+    waited = 0.0
+    while True:
+        start = clock()
+        try:
+            return results.next(timeout=poll_s)
+        except mp.TimeoutError:
+            waited += min(clock() - start, 2 * poll_s)
+            if waited >= timeout_s:
+                raise
 
 
 def _recorded_obj_id(folder: Path) -> str | None:

@@ -255,3 +255,51 @@ def test_an_in_process_render_gives_the_threads_back(tmp_path):
         assert torch.get_num_threads() == 2
     finally:
         torch.set_num_threads(before)
+
+
+class _Clock:
+    """A fake monotonic clock the fake pool advances."""
+
+    def __init__(self):
+        self.now = 0.0
+
+
+class _NeverDone:
+    """A pool iterator whose workers never finish; each wait advances the fake clock by
+    ``slices`` (one by one), as a stopped-and-continued process would see it."""
+
+    def __init__(self, clock, slices):
+        self.clock, self.slices, self.calls = clock, list(slices), 0
+
+    def next(self, timeout):
+        import multiprocessing as mp
+
+        self.calls += 1
+        self.clock.now += self.slices.pop(0) if self.slices else timeout
+        raise mp.TimeoutError
+
+
+def test_the_stuck_worker_watchdog_does_not_count_time_the_render_was_stopped():
+    """A render paused with ``kill -STOP`` for longer than the watchdog's timeout continued
+    without being declared stuck; workers that really finish nothing still are, after the
+    timeout's worth of running time."""
+    import multiprocessing as mp
+
+    from nope_pl.render.dataset import next_result
+
+    clock = _Clock()
+    stopped = _NeverDone(clock, [5.0, 3600.0])  # one normal slice, then an hour stopped
+    with pytest.raises(mp.TimeoutError):
+        next_result(stopped, timeout_s=60, poll_s=5.0, clock=lambda: clock.now)
+    # 5 + 10 (the stopped slice counts twice its length at most) + 5 s slices up to 60 s
+    assert stopped.calls == 2 + 9
+    assert clock.now == pytest.approx(3605.0 + 9 * 5.0)
+
+    class _DoneThird(_NeverDone):
+        def next(self, timeout):
+            if self.calls == 2:
+                return "result"
+            return super().next(timeout)
+
+    assert next_result(_DoneThird(clock, [5.0, 3600.0]), timeout_s=60, poll_s=5.0,
+                       clock=lambda: clock.now) == "result"
