@@ -140,9 +140,9 @@ def build_parser() -> argparse.ArgumentParser:
         "reference_frame_hint when --ref-elevation-deg is given, else the elevation estimated "
         f"from the reference image ({NOTHING_KNOWN_SETTING}; pose.json gives the estimate and "
         "its uncertainty), or reference_frame without an elevation head. With nothing known: "
-        "reference_frame_estimated places the hint templates at the estimate, "
-        "reference_frame_marginal at three elevations spanning its uncertainty, scored jointly "
-        "(about 3x the bank time))",
+        "reference_frame_marginal places the hint templates at three elevations spanning the "
+        "estimate's uncertainty, scored jointly (3 banks), reference_frame_estimated at the "
+        "estimate's mean only (one bank, about 3x faster))",
     )
     g.add_argument(
         "--elevation-head",

@@ -44,8 +44,9 @@ __all__ = ["ESTIMATED_SETTINGS", "NOTHING_KNOWN_SETTING", "NopePoseEstimator", "
 #: jointly (:func:`nope_pl.retrieval.estimate.match_pairs_marginal`)
 ESTIMATED_SETTINGS = ("reference_frame_estimated", "reference_frame_marginal")
 #: what is done when nothing is known of the reference (docs/results.md, "Nothing known of the
-#: reference", gives the measurements and the rule that chose it)
-NOTHING_KNOWN_SETTING = "reference_frame_estimated"
+#: reference", gives the measurements and the rules that chose it: the marginal, read with the
+#: query's elevation, since 2026-12-17)
+NOTHING_KNOWN_SETTING = "reference_frame_marginal"
 #: when the query's own estimated elevation weighs the templates (``query_elevation``): ``auto``
 #: whenever the templates stand on a reference elevation, estimated or given, and a head is
 #: loaded (docs/results.md gives the rules that chose it), ``off`` never

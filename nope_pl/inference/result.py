@@ -61,7 +61,7 @@ class PoseResult:
     """Pose estimate of one query; see the module docstring for the two frames."""
 
     mode: Literal["nope", "cad"]
-    template_setting: str  # benchmark | reference_frame | reference_frame_hint | reference_frame_estimated | cad
+    template_setting: str  # benchmark | reference_frame | reference_frame_hint | reference_frame_estimated | reference_frame_marginal | cad
     template_level: int
     frame: Literal["relative", "absolute"]
     candidates: Tensor  # (N, 3, 3) rotation of each template, in ``frame``

@@ -162,7 +162,8 @@ def test_pose_without_ckpt_runs_the_default_model_offline(tiny_dataset, tmp_path
     assert rc == 0
     record = json.loads((out / "pose.json").read_text())
     assert record["checkpoint"] == "nope_general"
-    assert record["template_setting"] == "reference_frame_estimated"
+    assert record["template_setting"] == "reference_frame_marginal"  # nothing known: the measured default
+    assert len(record["ref_elevation"]["hypotheses"]) == 3
     assert record["ref_elevation"]["source"] == "estimated"
     assert record["ref_elevation"]["head"] == "general"  # the head nope_general is paired with
     assert record["bank_dtype"] in ("float32", "bfloat16")

@@ -9,6 +9,7 @@ import pytest
 import torch
 
 from nope_pl.errors import CheckpointError
+from nope_pl.inference.nope import NOTHING_KNOWN_SETTING
 from nope_pl.models.elevation import (
     ElevationConfig,
     ElevationHead,
@@ -123,7 +124,7 @@ def test_pose_estimates_the_elevation_when_nothing_is_known(tiny_ckpt, tiny_data
             "--no-figure", "--elevation-head", str(tmp_path / "head"), "--out", str(out)]
     assert main(argv) == 0
     pose = json.loads((out / "pose.json").read_text())
-    assert pose["template_setting"] == "reference_frame_estimated" and pose["num_templates"] == 25
+    assert pose["template_setting"] == NOTHING_KNOWN_SETTING and pose["num_templates"] == 25
     e = pose["ref_elevation"]
     assert e["source"] == "estimated" and 0 <= e["elevation_deg"] <= 90 and e["std_deg"] > 0
     assert e["read"] == "view"  # a head without the mirror average reads the reference alone
