@@ -6,7 +6,9 @@ returns would pile up into one unreadable line, so instead one plain line at mos
 
     render: 1200/2052 obj (58%), 21.3 obj/s, 0:00:40 left
 
-The first and the last item always print a line.
+The first and the last item always print a line. The rate (and so the time left) is that of
+the items since the previous line, so a job that was paused (``kill -STOP``) or slowed by a
+neighbour shows its current pace, not its average since the start.
 """
 
 from __future__ import annotations
@@ -36,9 +38,11 @@ def _clock(seconds: float) -> str:
 
 
 def progress_line(desc: str, done: int, total: int | None, unit: str, elapsed: float,
-                  extra: str = "") -> str:
-    """``desc: done/total unit (pct%), rate unit/s, H:MM:SS left[, extra]``."""
-    rate = done / elapsed if elapsed > 0 else 0.0
+                  extra: str = "", rate: float | None = None) -> str:
+    """``desc: done/total unit (pct%), rate unit/s, H:MM:SS left[, extra]``; ``rate`` defaults
+    to the average since the start (``done / elapsed``)."""
+    if rate is None:
+        rate = done / elapsed if elapsed > 0 else 0.0
     if total:
         left = (total - done) / rate if rate > 0 else float("nan")
         eta = _clock(left) if left == left else "?"
@@ -68,6 +72,7 @@ class Progress:
             self._bar = tqdm(total=total, desc=desc, unit=unit, file=self.file)
         self._interval = log_interval_s()
         self._start = self._last = time.monotonic()
+        self._done_at_last = 0
 
     def update(self, n: int = 1) -> None:
         self.done += n
@@ -79,9 +84,12 @@ class Progress:
         now = time.monotonic()
         first = self.done == n
         if first or now - self._last >= self._interval or self.done == self.total:
-            print(progress_line(self.desc, self.done, self.total, self.unit, now - self._start),
-                  file=self.file, flush=True)
-            self._last = now
+            # the pace since the previous line (the first line: since the start)
+            window = now - self._last
+            rate = (self.done - self._done_at_last) / window if window > 0 else None
+            print(progress_line(self.desc, self.done, self.total, self.unit, now - self._start,
+                                rate=rate), file=self.file, flush=True)
+            self._last, self._done_at_last = now, self.done
 
     def close(self) -> None:
         if self._bar is not None:

@@ -29,3 +29,25 @@ def test_lines_are_throttled_but_first_and_last_always_print(monkeypatch):
 def test_unknown_total_and_extra_fields():
     assert progress_line("fit", 5, None, "step", 2.0, "train/loss 0.1") == \
         "fit: 5 step, 2.5 step/s, 0:00:02 elapsed, train/loss 0.1"
+
+
+def test_the_rate_is_the_pace_since_the_previous_line(monkeypatch):
+    """A job stopped for an hour after its first 10 items: once it runs again at 1 item/s, the
+    next line says 1.0 obj/s and the true time left, not the average since the start."""
+    import nope_pl.progress as progress
+
+    now = [0.0]
+    monkeypatch.setattr(progress.time, "monotonic", lambda: now[0])
+    monkeypatch.setenv("NOPE_PL_PROGRESS_S", "5")
+    log = io.StringIO()
+    p = Progress(100, "render", "obj", file=log)
+    for t, n in ((10.0, 10), (3620.0, 10), (3630.0, 10)):  # 10 in 10 s; an hour stopped; 10 in 10 s
+        now[0] = t
+        p.update(n)
+    lines = log.getvalue().splitlines()
+    assert lines[0] == "render: 10/100 obj (10%), 1.0 obj/s, 0:01:30 left"
+    assert lines[2] == "render: 30/100 obj (30%), 1.0 obj/s, 0:01:10 left"  # the average: 0.0 obj/s, 2:21:10
+
+
+def test_an_explicit_rate_overrides_the_average():
+    assert progress_line("x", 5, 10, "it", 100.0, rate=1.0) == "x: 5/10 it (50%), 1.0 it/s, 0:00:05 left"
