@@ -142,7 +142,7 @@ def build_parser() -> argparse.ArgumentParser:
         "its uncertainty), or reference_frame without an elevation head. With nothing known: "
         "reference_frame_marginal places the hint templates at three elevations spanning the "
         "estimate's uncertainty, scored jointly (3 banks), reference_frame_estimated at the "
-        "estimate's mean only (one bank, about 3x faster))",
+        "estimate's mean only (one bank: about half the time))",
     )
     g.add_argument(
         "--elevation-head",

@@ -168,6 +168,7 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
         if bank_dtype != "auto" and bank_dtype not in _DTYPES:
             raise ValueError(f"bank_dtype {bank_dtype!r}: expected auto, {', '.join(_DTYPES)}")
         self.bank_dtype_choice = bank_dtype
+        self._bank_dtype_on: tuple[torch.device, str] | None = None  # auto, resolved per device
         self.use_latent_cache = use_latent_cache
         self.init_weights = init_weights
 
@@ -312,14 +313,17 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
         return estimate.template_log_prior(directions, self.query_elevation_std_scale)
 
     def resolved_bank_dtype(self) -> str:
-        """The bank precision in use: ``bank_dtype``, with ``auto`` resolved for this module's
-        device the first time (and said once in the log)."""
-        if self.bank_dtype_choice == "auto":
+        """The bank precision in use: ``bank_dtype``, with ``auto`` resolved for the device the
+        module is on (once per device, said in the log; a module moved to another device
+        resolves again)."""
+        if self.bank_dtype_choice != "auto":
+            return self.bank_dtype_choice
+        if self._bank_dtype_on is None or self._bank_dtype_on[0] != self.device:
             from nope_pl.runtime import preferred_bank_dtype
 
-            self.bank_dtype_choice = preferred_bank_dtype(self.device)
-            log.info("bank_dtype auto: %s on %s", self.bank_dtype_choice, self.device)
-        return self.bank_dtype_choice
+            self._bank_dtype_on = (self.device, preferred_bank_dtype(self.device))
+            log.info("bank_dtype auto: %s on %s", self._bank_dtype_on[1], self.device)
+        return self._bank_dtype_on[1]
 
     def reference_banks(
         self, batch: PairBatch, ref_latent: torch.Tensor, setting: str
