@@ -20,6 +20,7 @@ from pathlib import Path
 import torch
 
 from nope_pl.atomic import atomic_write_text
+from nope_pl.runtime import BANK_DTYPES, bank_torch_dtype
 
 __all__ = ["main"]
 
@@ -44,7 +45,7 @@ def runtime(args) -> int:
         unet, fields = _unet_from_yaml(Path(config))
         unet = unet.to(device).eval()
         for dtype_name in args.dtypes:
-            dtype = {"float32": None, "bfloat16": torch.bfloat16, "float16": torch.float16}[dtype_name]
+            dtype = bank_torch_dtype(dtype_name)
             if dtype is torch.float16 and device.type == "cpu":
                 continue  # no fast fp16 kernels on CPU
             shape = (fields["latent_channels"], fields["latent_size"], fields["latent_size"])
@@ -110,7 +111,7 @@ def main(argv: list[str] | None = None) -> int:
     sub = p.add_subparsers(dest="what", required=True)
     r = sub.add_parser("runtime", help="template-latent prediction and neighbour search (paper's runtime table)")
     r.add_argument("--unet", nargs="+", default=["configs/model/unet_cpu.yaml", "configs/model/unet_paper.yaml"])
-    r.add_argument("--dtypes", nargs="+", default=["float32", "bfloat16"], choices=["float32", "bfloat16", "float16"])
+    r.add_argument("--dtypes", nargs="+", default=["float32", "bfloat16"], choices=BANK_DTYPES)
     r.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
     r.add_argument("--chunk-size", type=int, default=337)
     r.add_argument("--batch", type=int, default=1, help="references per bank (x 337 templates)")

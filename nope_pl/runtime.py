@@ -19,7 +19,17 @@ import ctypes.util
 import os
 import sys
 
-__all__ = ["native_bf16_cpu", "preferred_bank_dtype", "tune_cpu_allocator"]
+__all__ = [
+    "BANK_DTYPES",
+    "bank_torch_dtype",
+    "check_bank_dtype",
+    "native_bf16_cpu",
+    "preferred_bank_dtype",
+    "tune_cpu_allocator",
+]
+
+#: the template-bank precisions a user can name (``auto`` picks one: :func:`preferred_bank_dtype`)
+BANK_DTYPES = ("float32", "bfloat16", "float16")
 
 _M_TRIM_THRESHOLD = -1
 _M_MMAP_THRESHOLD = -3
@@ -73,3 +83,21 @@ def preferred_bank_dtype(device) -> str:
     if device.type == "cpu" and native_bf16_cpu():
         return "bfloat16"
     return "float32"
+
+
+def check_bank_dtype(name: str, option: str = "bank_dtype", allow_auto: bool = True) -> str:
+    """``name`` if it is one of :data:`BANK_DTYPES` (or ``auto`` where allowed), else a
+    ValueError naming ``option`` and the choices."""
+    if name in BANK_DTYPES or (allow_auto and name == "auto"):
+        return name
+    choices = ("auto", *BANK_DTYPES) if allow_auto else BANK_DTYPES
+    raise ValueError(f"{option} {name!r}: expected {', '.join(choices)}")
+
+
+def bank_torch_dtype(name: str):
+    """The dtype a bank of precision ``name`` is predicted in: ``None`` for ``float32`` (the
+    model's own precision, no autocast), else ``torch.bfloat16`` / ``torch.float16``."""
+    import torch
+
+    check_bank_dtype(name, allow_auto=False)
+    return {"float32": None, "bfloat16": torch.bfloat16, "float16": torch.float16}[name]

@@ -21,6 +21,7 @@ from nope_pl.inference.images import DEFAULT_MARGIN, InputError
 from nope_pl.inference.inputs import PAIR_COLUMNS, PairSpec, RecordViews, read_pairs
 from nope_pl.inference.nope import NOTHING_KNOWN_SETTING, QUERY_ELEVATION_CHOICES
 from nope_pl.inference.session import TEMPLATE_CHOICES, PoseOptions, PoseSession, option_names
+from nope_pl.runtime import BANK_DTYPES
 
 __all__ = ["FLAGS", "build_parser", "main", "options_from_args"]
 
@@ -154,7 +155,7 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument(
         "--bank-dtype",
         default="auto",
-        choices=["auto", "float32", "bfloat16", "float16"],
+        choices=["auto", *BANK_DTYPES],
         help="precision of the predicted templates (default auto: bfloat16 where the CPU or GPU "
         "computes it natively, else float32; pose.json records which)",
     )

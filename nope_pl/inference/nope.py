@@ -36,6 +36,7 @@ from nope_pl.retrieval import (
     resolve_template_setting,
     templates_for,
 )
+from nope_pl.runtime import bank_torch_dtype, check_bank_dtype, preferred_bank_dtype
 
 __all__ = ["ESTIMATED_SETTINGS", "NOTHING_KNOWN_SETTING", "NopePoseEstimator", "ReferenceBank"]
 
@@ -53,7 +54,6 @@ NOTHING_KNOWN_SETTING = "reference_frame_marginal"
 QUERY_ELEVATION_CHOICES = ("auto", "off")
 
 
-_BANK_DTYPES = {"float32": None, "bfloat16": torch.bfloat16, "float16": torch.float16}
 
 
 @dataclass
@@ -128,13 +128,13 @@ class NopePoseEstimator:
         exposure_match: bool = False,
         query_elevation: str = "auto",
     ) -> None:
-        from nope_pl.runtime import preferred_bank_dtype
-
         self.device = torch.device(device)
+        try:
+            check_bank_dtype(bank_dtype, "--bank-dtype")
+        except ValueError as e:
+            raise InputError(str(e)) from None
         if bank_dtype == "auto":
             bank_dtype = preferred_bank_dtype(self.device)
-        if bank_dtype not in _BANK_DTYPES:
-            raise InputError(f"--bank-dtype {bank_dtype!r}: expected auto, {', '.join(_BANK_DTYPES)}")
         #: the template-bank precision in use (``float32``, ``bfloat16`` or ``float16``)
         self.bank_dtype = bank_dtype
         self.model = model.to(self.device).eval()
@@ -297,7 +297,7 @@ class NopePoseEstimator:
             templates.R_templates.to(self.device),
             templates.directions.to(self.device),
             chunk_size=getattr(self.model, "chunk_size", 1024),
-            dtype=_BANK_DTYPES[self.bank_dtype],
+            dtype=bank_torch_dtype(self.bank_dtype),
         )
 
     def match(self, ref_bank: ReferenceBank, query: PreparedImage | Tensor) -> PoseResult:

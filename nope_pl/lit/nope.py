@@ -29,6 +29,7 @@ from nope_pl.retrieval.estimate import (
     match_pairs,
     match_pairs_marginal,
 )
+from nope_pl.runtime import bank_torch_dtype, check_bank_dtype, preferred_bank_dtype
 
 __all__ = ["TEST_SETTINGS", "NopeModule", "TestSetting"]
 
@@ -45,7 +46,6 @@ _ESTIMATED = ("reference_frame_estimated", "reference_frame_marginal")
 #: template direction's elevation is the query camera's, which the query's estimate can weigh
 _ON_ELEVATION = ("reference_frame_hint", *_ESTIMATED)
 
-_DTYPES = {"float32": None, "float16": torch.float16, "bfloat16": torch.bfloat16}
 
 
 class NopeModule(ReferencesFrozenEncoder, PoseModule):
@@ -165,9 +165,7 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
         self.query_elevation_std_scale = float(query_elevation_std_scale)
         self.__dict__["_elevation_head"] = None  # loaded on first use; not part of the weights
         self.temperature, self.chunk_size = temperature, chunk_size
-        if bank_dtype != "auto" and bank_dtype not in _DTYPES:
-            raise ValueError(f"bank_dtype {bank_dtype!r}: expected auto, {', '.join(_DTYPES)}")
-        self.bank_dtype_choice = bank_dtype
+        self.bank_dtype_choice = check_bank_dtype(bank_dtype)
         self._bank_dtype_on: tuple[torch.device, str] | None = None  # auto, resolved per device
         self.use_latent_cache = use_latent_cache
         self.init_weights = init_weights
@@ -319,8 +317,6 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
         if self.bank_dtype_choice != "auto":
             return self.bank_dtype_choice
         if self._bank_dtype_on is None or self._bank_dtype_on[0] != self.device:
-            from nope_pl.runtime import preferred_bank_dtype
-
             self._bank_dtype_on = (self.device, preferred_bank_dtype(self.device))
             log.info("bank_dtype auto: %s on %s", self._bank_dtype_on[1], self.device)
         return self._bank_dtype_on[1]
@@ -346,7 +342,7 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
         def banks_of(templates: TemplateSet) -> ReferenceBanks:
             return build_reference_banks(
                 self.unet, ref_latent, templates, ref_key, self.chunk_size,
-                _DTYPES[self.resolved_bank_dtype()],
+                bank_torch_dtype(self.resolved_bank_dtype()),
             )
 
         if setting == "reference_frame_marginal":
