@@ -140,7 +140,7 @@ class LogProgress(pl.Callback):
 
     def on_train_start(self, trainer, pl_module) -> None:
         self._start = self._last = time.monotonic()
-        self._first_step = trainer.global_step
+        self._first_step = self._step_at_last = trainer.global_step
 
     def on_train_batch_end(self, trainer, pl_module, outputs, batch, batch_idx) -> None:
         if not self._active or not trainer.is_global_zero:
@@ -149,12 +149,16 @@ class LogProgress(pl.Callback):
         step, total = trainer.global_step, trainer.max_steps if trainer.max_steps > 0 else None
         if now - self._last < self._interval() and step != total and step != self._first_step + 1:
             return
-        self._last = now
+        # the pace since the previous line, validation included (a paused job or a burst of
+        # checkpointing shows, and passes, instead of dragging the average since the start)
+        window = now - self._last
+        rate = (step - self._step_at_last) / window if window > 0 else None
+        self._last, self._step_at_last = now, step
         loss = trainer.callback_metrics.get("train/loss")
         extra = f"train/loss {float(loss):.4f}" if loss is not None else ""
-        # the rate counts this attempt's steps only (a resumed run starts past 0)
+        # the counts are this attempt's steps only (a resumed run starts past 0)
         line = progress_line("fit", step - self._first_step, None if total is None else total - self._first_step,
-                             "step", now - self._start, extra)
+                             "step", now - self._start, extra, rate=rate)
         if self._first_step:
             line = line.replace("fit: ", f"fit (resumed at {self._first_step}, now {step}): ", 1)
         print(line, flush=True)

@@ -51,3 +51,23 @@ def test_the_rate_is_the_pace_since_the_previous_line(monkeypatch):
 
 def test_an_explicit_rate_overrides_the_average():
     assert progress_line("x", 5, 10, "it", 100.0, rate=1.0) == "x: 5/10 it (50%), 1.0 it/s, 0:00:05 left"
+
+
+def test_fit_lines_give_the_pace_since_the_previous_line(monkeypatch, capsys):
+    """Training paused for an hour (a measurement beside it): the line after it shows the
+    pace at which the steps now run, not the average dragged down by the pause."""
+    from types import SimpleNamespace
+
+    import nope_pl.lit.callbacks as callbacks
+
+    now = [0.0]
+    monkeypatch.setattr(callbacks.time, "monotonic", lambda: now[0])
+    cb = callbacks.LogProgress(interval_s=5, force=True)
+    trainer = SimpleNamespace(global_step=0, max_steps=1000, callback_metrics={}, is_global_zero=True)
+    cb.on_train_start(trainer, None)
+    for t, step in ((1.0, 1), (11.0, 21), (3611.0, 41), (3621.0, 61)):  # 2 step/s; an hour stopped
+        now[0], trainer.global_step = t, step
+        cb.on_train_batch_end(trainer, None, None, None, step - 1)
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[1] == "fit: 21/1000 step (2%), 2.0 step/s, 0:08:09 left"
+    assert lines[3] == "fit: 61/1000 step (6%), 2.0 step/s, 0:07:49 left"  # the average: 0.017 step/s
