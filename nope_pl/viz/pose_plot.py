@@ -98,13 +98,14 @@ def _plot_sphere(ax, d, prob, pred_idx, gt_idx, ref_dir, cmap, elev, azim, min_s
     return sc
 
 
-def _plot_top_view(ax, d, prob, pred_idx, gt_idx, ref_dir, cmap, min_size, max_size):
-    azimuth = np.arctan2(d[:, 1], d[:, 0])
-    polar_deg = np.degrees(np.arccos(np.clip(d[:, 2], -1, 1)))
+def _scatter_2d(ax, xy, d, prob, pred_idx, gt_idx, ref_dir, cmap, min_size, max_size):
+    """The templates' probabilities at ``xy(directions) -> (x, y)``, most probable on top,
+    with the reference, predicted and true directions marked the same way in every panel."""
+    x, y = xy(d)
     order = np.argsort(prob)
     sc = ax.scatter(
-        azimuth[order],
-        polar_deg[order],
+        x[order],
+        y[order],
         c=prob[order],
         cmap=cmap,
         vmin=0.0,
@@ -113,13 +114,26 @@ def _plot_top_view(ax, d, prob, pred_idx, gt_idx, ref_dir, cmap, min_size, max_s
         edgecolors="none",
     )
     if ref_dir is not None:
-        r = ref_dir / np.linalg.norm(ref_dir)
-        ax.scatter(
-            np.arctan2(r[1], r[0]), np.degrees(np.arccos(np.clip(r[2], -1, 1))), **_REF_STYLE
-        )
-    ax.scatter(azimuth[pred_idx], polar_deg[pred_idx], **_PRED_STYLE)
+        ax.scatter(*xy((ref_dir / np.linalg.norm(ref_dir))[None]), **_REF_STYLE)
+    ax.scatter(x[pred_idx], y[pred_idx], **_PRED_STYLE)
     if gt_idx is not None:
-        ax.scatter(azimuth[gt_idx], polar_deg[gt_idx], **_GT_STYLE)
+        ax.scatter(x[gt_idx], y[gt_idx], **_GT_STYLE)
+    return sc
+
+
+def _azimuth_polar(d):
+    """(azimuth in radians, angle from +z in degrees): the top view's polar coordinates."""
+    return np.arctan2(d[:, 1], d[:, 0]), np.degrees(np.arccos(np.clip(d[:, 2], -1, 1)))
+
+
+def _azimuth_elevation(d):
+    """(azimuth, elevation) in degrees."""
+    return np.degrees(np.arctan2(d[:, 1], d[:, 0])), np.degrees(np.arcsin(np.clip(d[:, 2], -1, 1)))
+
+
+def _plot_top_view(ax, d, prob, pred_idx, gt_idx, ref_dir, cmap, min_size, max_size):
+    sc = _scatter_2d(ax, _azimuth_polar, d, prob, pred_idx, gt_idx, ref_dir, cmap, min_size, max_size)
+    polar_deg = _azimuth_polar(d)[1]
     r_max = 90.0 if polar_deg.max() <= 90.5 else 180.0
     ax.set_ylim(0, r_max + 4)
     ticks = np.arange(30, r_max + 1, 30)
@@ -131,25 +145,7 @@ def _plot_top_view(ax, d, prob, pred_idx, gt_idx, ref_dir, cmap, min_size, max_s
 
 
 def _plot_azimuth_elevation(ax, d, prob, pred_idx, gt_idx, ref_dir, cmap, min_size, max_size):
-    azimuth = np.degrees(np.arctan2(d[:, 1], d[:, 0]))
-    elevation = np.degrees(np.arcsin(np.clip(d[:, 2], -1, 1)))
-    order = np.argsort(prob)
-    sc = ax.scatter(
-        azimuth[order],
-        elevation[order],
-        c=prob[order],
-        cmap=cmap,
-        vmin=0.0,
-        vmax=prob.max(),
-        s=_marker_sizes(prob[order], min_size, max_size) * 0.7,
-        edgecolors="none",
-    )
-    if ref_dir is not None:
-        r = ref_dir / np.linalg.norm(ref_dir)
-        ax.scatter(np.degrees(np.arctan2(r[1], r[0])), np.degrees(np.arcsin(r[2])), **_REF_STYLE)
-    ax.scatter(azimuth[pred_idx], elevation[pred_idx], **_PRED_STYLE)
-    if gt_idx is not None:
-        ax.scatter(azimuth[gt_idx], elevation[gt_idx], **_GT_STYLE)
+    sc = _scatter_2d(ax, _azimuth_elevation, d, prob, pred_idx, gt_idx, ref_dir, cmap, min_size, max_size)
     ax.set_xlim(-185, 185)
     ax.set_xticks(np.arange(-180, 181, 90))
     ax.set_xlabel("azimuth (deg)")
