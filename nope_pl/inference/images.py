@@ -96,6 +96,18 @@ def _to_uint8(image: np.ndarray) -> np.ndarray:
     return (np.clip(image, 0.0, 1.0) * 255).round().astype(np.uint8)
 
 
+def _imread_uint8(path: str | Path, name: str) -> np.ndarray:
+    """The file's pixels as OpenCV reads them (BGR order, alpha kept), 8 bits; a missing or
+    unreadable file is an InputError naming ``name`` and the path."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{name} {path}: file not found")
+    pixels = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if pixels is None:
+        raise InputError(f"{name} {path}: not a readable image")
+    return _to_uint8(pixels)
+
+
 def read_image(path: str | Path, name: str = "image") -> np.ndarray:
     """Read an image file as (H, W, 3) RGB or (H, W, 4) RGBA uint8.
 
@@ -103,13 +115,7 @@ def read_image(path: str | Path, name: str = "image") -> np.ndarray:
         path: any format OpenCV reads (PNG, JPEG, ...); 16-bit images are scaled to 8 bits.
         name: the argument the path came from (e.g. ``--ref``), used in error messages.
     """
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(f"{name} {path}: file not found")
-    image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-    if image is None:
-        raise InputError(f"{name} {path}: not a readable image")
-    image = _to_uint8(image)
+    image = _imread_uint8(path, name)
     if image.ndim == 2:
         return cv2.cvtColor(image, cv2.COLOR_GRAY2RGB)
     if image.shape[2] == 4:
@@ -124,13 +130,7 @@ def read_mask(path: str | Path, name: str = "mask") -> np.ndarray:
     (all opaque, as in common public example sets that keep the object in the colour
     channels), the colour channels, since a uniform alpha says nothing about the object.
     """
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(f"{name} {path}: file not found")
-    mask = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-    if mask is None:
-        raise InputError(f"{name} {path}: not a readable image")
-    mask = _to_uint8(mask)
+    mask = _imread_uint8(path, name)
     if mask.ndim == 3:
         if mask.shape[2] == 4 and mask[..., 3].min() != mask[..., 3].max():
             mask = mask[..., 3]
