@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 from nope_pl.data.format import RENDER_IMAGE_SIZE
+from nope_pl.render.sources import SOURCES
 
 __all__ = ["main", "preview_main", "build_render_parser", "build_preview_parser"]
 
@@ -74,9 +75,10 @@ def build_render_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--source",
-        choices=["procedural", "composite", "folder", "shapenet"],
+        choices=SOURCES,
         help="mesh source (default procedural; composite: random upright composites of "
-        "primitives, a shape family that is no benchmark category, one category 'composite', "
+        "primitives stacked on a base, framed: random composites raised on legs, a pedestal or "
+        "runners; each a shape family that is no benchmark category, one category of its name, "
         "with --train-categories all)",
     )
     p.add_argument(
@@ -197,7 +199,7 @@ def build_preview_parser() -> argparse.ArgumentParser:
     p.add_argument("--views", type=int, default=3, help="views per instance (1-4)")
     p.add_argument("--image-size", type=int, default=RENDER_IMAGE_SIZE, help="tile size in pixels")
     p.add_argument("--seed", type=int, default=0, help="dataset seed whose instances to show")
-    p.add_argument("--source", choices=["procedural", "composite", "folder", "shapenet"], default="procedural")
+    p.add_argument("--source", choices=SOURCES, default="procedural")
     p.add_argument("--source-root", type=Path, default=None)
     p.add_argument("--up-axis", choices=["x", "y", "z"], default="z")
     p.add_argument(

@@ -47,6 +47,7 @@ from nope_pl.data.format import (  # noqa: F401  (re-exported by nope_pl.render)
 )
 from nope_pl.geometry import Symmetry, sample_upper_hemisphere_poses
 from nope_pl.render.procedural.categories import TRAIN_CATEGORIES, UNSEEN_CATEGORIES
+from nope_pl.render.procedural.composite import COMPOSITE_FAMILIES
 from nope_pl.render.renderer import (
     Renderer,
     default_camera_distance,
@@ -492,9 +493,9 @@ def render_dataset(
     root_str = None if source_root is None else str(Path(source_root).expanduser().resolve())
     manifest = _manifest(image_size, seed, source, root_str, supersample, categories, train_categories)
     sources = collect_sources(source, source_root, categories, up_axis)
-    if source == "composite" and train_categories != "all" and "train" in splits:
+    if source in COMPOSITE_FAMILIES and train_categories != "all" and "train" in splits:
         raise ValueError(
-            f"{out_dir}: the composite source is none of the paper's 13 training categories, so "
+            f"{out_dir}: the {source} source is none of the paper's 13 training categories, so "
             f"its train split would be empty; give train_categories='all' (--train-categories all)")
     if sources is not None and train_categories == "all" and "unseen" in splits:
         raise ValueError(

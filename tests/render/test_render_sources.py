@@ -214,3 +214,59 @@ def test_composites_are_a_seeded_upright_family_rendered_as_one_category(tmp_pat
     with pytest.raises(ValueError, match="train_categories='all'"):
         render_dataset(tmp_path / "ds2", {"train": 3}, image_size=32, workers=0, splits=["train"],
                        source="composite", progress=False)
+
+
+def _underside_heights(mesh: trimesh.Trimesh, n: int = 11) -> np.ndarray:
+    """Height (fraction of the object's height) of the lowest surface above each of ``n x n``
+    points of the ground inside the xy bounding box (a vertical ray: the triangles whose xy
+    projection holds the point, their plane's z there); NaN where nothing is above."""
+    lo, hi = mesh.bounds
+    xs, ys = np.meshgrid(np.linspace(lo[0], hi[0], n + 2)[1:-1], np.linspace(lo[1], hi[1], n + 2)[1:-1])
+    p = np.stack([xs.ravel(), ys.ravel()], -1)[:, None]  # (P, 1, 2)
+    tri = mesh.triangles  # (F, 3, 3)
+    a, b, c = tri[None, :, 0, :2], tri[None, :, 1, :2], tri[None, :, 2, :2]
+    det = (b[..., 0] - a[..., 0]) * (c[..., 1] - a[..., 1]) - (c[..., 0] - a[..., 0]) * (b[..., 1] - a[..., 1])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = ((p[..., 0] - a[..., 0]) * (c[..., 1] - a[..., 1]) - (c[..., 0] - a[..., 0]) * (p[..., 1] - a[..., 1])) / det
+        v = ((b[..., 0] - a[..., 0]) * (p[..., 1] - a[..., 1]) - (p[..., 0] - a[..., 0]) * (b[..., 1] - a[..., 1])) / det
+    inside = (np.abs(det) > 1e-12) & (u >= 0) & (v >= 0) & (u + v <= 1)
+    z = (1 - u - v) * tri[None, :, 0, 2] + u * tri[None, :, 1, 2] + v * tri[None, :, 2, 2]
+    first = np.where(inside, z, np.inf).min(1)
+    first[np.isinf(first)] = np.nan
+    return (first - lo[2]) / (hi[2] - lo[2])
+
+
+def test_framed_composites_are_raised_off_the_ground(tmp_path):
+    """`--source framed`: the second composite grammar holds a body off the ground (legs, a
+    pedestal, runners), which a stacked composite never does: under most of its footprint the
+    first surface above the ground is well up the object. Seeded, normalised, its own category, rebuilt from the record."""
+    from nope_pl.render.procedural.composite import (
+        COMPOSITE_FAMILIES,
+        composite_object,
+        framed_object,
+    )
+
+    a, b = framed_object(3), framed_object(3)
+    np.testing.assert_array_equal(a.vertices, b.vertices)
+    assert not np.array_equal(framed_object(3).vertices[:10], composite_object(3).vertices[:10])
+    raised, stacked = [], []
+    for seed in range(8):
+        m = framed_object(seed)
+        lo, hi = m.bounds
+        np.testing.assert_allclose((lo + hi) / 2, 0.0, atol=1e-6)
+        assert np.linalg.norm(hi - lo) == pytest.approx(1.0, abs=1e-6)
+        raised.append(np.nanmean(_underside_heights(m) > 0.1))
+        stacked.append(np.nanmean(_underside_heights(composite_object(seed)) > 0.1))
+    assert min(raised) > 0.3 and np.mean(raised) > 0.5, raised  # a gap under the object (0.62)
+    assert np.mean(stacked) < 0.25, stacked  # a composite stands on its base (0.14)
+    assert set(COMPOSITE_FAMILIES) == {"composite", "framed"}
+    out = render_dataset(tmp_path / "ds", {"train": 2}, image_size=32, workers=0, splits=["train"],
+                         source="framed", train_categories="all", progress=False)
+    records = json.loads((out / "train" / METADATA_NAME).read_text())
+    assert [r["category_name"] for r in records] == ["framed"] * 2
+    assert records[0]["mesh_source"]["kind"] == "framed" and "licence" in records[0]["mesh_source"]["provenance"]
+    np.testing.assert_array_equal(load_record_mesh(records[0]).vertices,
+                                  framed_object(records[0]["mesh_source"]["seed"]).vertices)
+    with pytest.raises(ValueError, match="the framed source is none of the paper's 13"):
+        render_dataset(tmp_path / "ds2", {"train": 2}, image_size=32, workers=0, splits=["train"],
+                       source="framed", progress=False)

@@ -1,4 +1,4 @@
-"""Random upright composites of primitive parts: a shape family that is no benchmark category.
+"""Random upright composites of primitive parts: shape families that are no benchmark category.
 
 For training what should carry over to categories never seen (e.g. the reference-elevation
 head's cues: the visible top faces, the foreshortening of a standing object), without the
@@ -9,8 +9,18 @@ with a random texture (solid, stripes, checker, grain, bands). The front (+x) is
 and the parts are placed off-axis, so in general no symmetry holds (``Symmetry()``: none is
 claimed; an accidental one only makes some training pairs ambiguous).
 
-``composite_object(seed)`` is a pure function of the seed: the mesh is normalised like every
-procedural object (+z up, bbox centre at the origin, bbox diagonal 1).
+A second grammar, ``framed_object`` (``render --source framed``), makes what the first never
+does: objects that do NOT stand on a flat base. A body (a slab, block, ellipsoid, drum or bowl)
+is held off the ground by 3-5 thin legs (straight or splayed), one pedestal column on a foot,
+or two runners; then 0-3 attachments: a thin upright or leaning plate on one edge, tilted rods,
+a handle arc, a part on top. Thin parts, gaps under the object and overhangs: the ground
+contact and the visible underside change with the elevation in ways a stacked composite
+cannot show.
+
+``composite_object(seed)`` and ``framed_object(seed)`` are pure functions of the seed (two
+separate random streams): the mesh is normalised like every procedural object (+z up, bbox
+centre at the origin, bbox diagonal 1). :data:`COMPOSITE_FAMILIES` maps each family's name (its
+``--source`` and its one category) to its generator.
 """
 
 from __future__ import annotations
@@ -19,7 +29,18 @@ import numpy as np
 import trimesh
 
 from nope_pl.render.procedural.assembly import Assembly
-from nope_pl.render.procedural.shapes import Geom, box, ellipsoid, frustum, lathe, rotation_z
+from nope_pl.render.procedural.shapes import (
+    Geom,
+    box,
+    cylinder,
+    ellipsoid,
+    frustum,
+    lathe,
+    rotation_x,
+    rotation_y,
+    rotation_z,
+    tube,
+)
 from nope_pl.render.procedural.textures import (
     Bands,
     Checker,
@@ -30,7 +51,7 @@ from nope_pl.render.procedural.textures import (
     random_colour,
 )
 
-__all__ = ["composite_object"]
+__all__ = ["COMPOSITE_FAMILIES", "composite_object", "framed_object"]
 
 _KINDS = ("box", "cylinder", "frustum", "ellipsoid", "lathe")
 _BASE_KINDS = ("box", "cylinder", "frustum", "lathe")  # a flat bottom: the object stands
@@ -93,3 +114,115 @@ def composite_object(seed: int) -> trimesh.Trimesh:
         asm.add(f"part{i}", geom, _texture(rng))
         tops.append((xy, w, d, z0 + h))
     return asm.to_mesh()
+
+
+_BODY_KINDS = ("slab", "block", "ellipsoid", "drum", "bowl")
+
+
+def _body(rng: np.random.Generator, kind: str, w: float, d: float, h: float) -> Geom:
+    """The raised body, its bottom at z = 0, centred on the z axis."""
+    if kind in ("slab", "block"):
+        return box((w, d, h), (0.0, 0.0, h / 2))
+    if kind == "ellipsoid":
+        return ellipsoid((0.0, 0.0, h / 2), (w / 2, d / 2, h / 2))
+    if kind == "drum":
+        return frustum(w / 2, w / 2 * rng.uniform(0.7, 1.2), (0, 0, 0), (0, 0, h))
+    # bowl: narrow at the bottom, open-looking wide top (closed, so it renders solid)
+    return lathe([(w / 2 * 0.35, 0.0), (w / 2 * 0.8, h * 0.45), (w / 2, h)], 24, cap_bottom=True, cap_top=True)
+
+
+def _supports(rng: np.random.Generator, w: float, d: float, lift: float, reach: float) -> list[Geom]:
+    """What holds the body ``lift`` above the ground: legs, a pedestal or runners, each
+    reaching ``reach`` above ``lift`` into the body (a curved body's bottom rises off-axis)."""
+    kind = rng.choice(["legs", "legs", "pedestal", "runners"])
+    thick = rng.uniform(0.02, 0.07)
+    if kind == "pedestal":
+        foot_r = min(w, d) / 2 * rng.uniform(0.4, 0.9)
+        foot_h = lift * rng.uniform(0.05, 0.15)
+        foot = (frustum(foot_r, foot_r * rng.uniform(0.2, 0.6), (0, 0, 0), (0, 0, foot_h)) if rng.uniform() < 0.5
+                else box((foot_r * 2, foot_r * rng.uniform(0.3, 2.0), foot_h), (0, 0, foot_h / 2)))
+        return [foot, cylinder(thick * rng.uniform(1.0, 2.5), (0, 0, foot_h * 0.5), (0, 0, lift + reach))]
+    if kind == "runners":  # two bars on the ground along x, posts up to the body
+        parts = []
+        for sy in (-1, 1):
+            y = sy * d / 2 * rng.uniform(0.5, 0.9)
+            parts.append(box((w * rng.uniform(0.8, 1.2), thick * 1.5, thick * 1.5), (0, y, thick * 0.75)))
+            for sx in (-1, 1):
+                x = sx * w / 2 * rng.uniform(0.4, 0.8)
+                parts.append(cylinder(thick * 0.7, (x, y, thick), (x, y, lift + reach)))
+        return parts
+    n = int(rng.integers(3, 6))
+    splay = rng.uniform(0.0, 0.25) if rng.uniform() < 0.5 else 0.0
+    square = n == 4 and rng.uniform() < 0.6
+    parts = []
+    for k in range(n):
+        if square:
+            top = np.array([(1 if k in (0, 3) else -1) * w / 2, (1 if k < 2 else -1) * d / 2]) * 0.85
+        else:
+            angle = 2 * np.pi * k / n + rng.uniform(-0.2, 0.2)
+            top = np.array([np.cos(angle) * w / 2, np.sin(angle) * d / 2]) * 0.8
+        foot = top * (1 + splay * 2)
+        parts.append(cylinder(thick / 2, (foot[0], foot[1], 0.0), (top[0], top[1], lift + reach))
+                     if rng.uniform() < 0.7 else
+                     box((thick, thick, lift + reach), (top[0], top[1], (lift + reach) / 2)))
+    return parts
+
+
+def _attachment(rng: np.random.Generator, w: float, d: float, z0: float, h: float) -> Geom:
+    """One part on the raised body (bottom at ``z0``, top at ``z0 + h``), off its axis."""
+    kind = rng.choice(["plate", "plate", "rods", "handle", "top"])
+    if kind == "plate":  # a thin upright or leaning plate along one edge (a back, a screen)
+        side, ph, pt = rng.choice([-1, 1]), rng.uniform(0.3, 1.2), rng.uniform(0.02, 0.06)
+        lean = side * rng.uniform(-0.1, 0.35)  # outwards (a chair back) more often than in
+        if rng.uniform() < 0.5:  # along x, on the +-y edge, leaning about x
+            plate = box((w * rng.uniform(0.5, 1.0), pt, ph), (0.0, 0.0, ph / 2)).transformed(rotation_x(-lean))
+            return plate.transformed(None, (0.0, side * d / 2 * 0.9, z0 + h))
+        plate = box((pt, d * rng.uniform(0.5, 1.0), ph), (0.0, 0.0, ph / 2)).transformed(rotation_y(lean))
+        return plate.transformed(None, (side * w / 2 * 0.9, 0.0, z0 + h))
+    if kind == "rods":  # 1-3 tilted rods out of the top (arms, antennae, spouts)
+        rods = []
+        for _ in range(int(rng.integers(1, 4))):
+            base = np.array([rng.uniform(-0.4, 0.4) * w, rng.uniform(-0.4, 0.4) * d, z0 + h])
+            direction = rng.normal(size=3)
+            direction[2] = abs(direction[2]) * rng.uniform(0.2, 1.5)
+            direction /= np.linalg.norm(direction)
+            rods.append(cylinder(rng.uniform(0.01, 0.035), base, base + direction * rng.uniform(0.2, 0.7)))
+        return Geom.concatenate(rods)
+    if kind == "handle":  # an arc over the top or out of one side
+        r = min(w, d) / 2 * rng.uniform(0.4, 0.9)
+        t = np.linspace(0, np.pi, 12)
+        over = rng.uniform() < 0.5
+        if over:
+            path = np.stack([r * np.cos(t), np.zeros_like(t), z0 + h + r * np.sin(t) * rng.uniform(0.5, 1.2)], -1)
+        else:
+            x0 = w / 2 * 0.9
+            path = np.stack([x0 + r * 0.6 * np.sin(t), np.zeros_like(t), z0 + h * 0.5 + r * 0.5 * np.cos(t)], -1)
+        return tube(path, rng.uniform(0.015, 0.04)).transformed(rotation_z(rng.uniform(0, 2 * np.pi)))
+    pw, pd, ph = w * rng.uniform(0.2, 0.6), d * rng.uniform(0.2, 0.6), rng.uniform(0.05, 0.4)
+    xy = rng.uniform(-0.3, 0.3, 2) * np.array([w, d])
+    return _part(rng, str(rng.choice(_KINDS)), pw, pd, ph).transformed(None, (xy[0], xy[1], z0 + h))
+
+
+def framed_object(seed: int) -> trimesh.Trimesh:
+    """One random raised composite (see the module docstring)."""
+    rng = np.random.default_rng([int(seed), 0xF7, 0xA3])
+    w, d = rng.uniform(0.4, 1.4), rng.uniform(0.3, 1.2)
+    kind = str(rng.choice(_BODY_KINDS))
+    h = rng.uniform(0.03, 0.12) if kind == "slab" else rng.uniform(0.15, 0.7)
+    lift = rng.uniform(0.15, 1.2)
+    leg_texture = _texture(rng)
+    reach = h * 0.5 if kind in ("ellipsoid", "bowl", "drum") else h * 0.25
+    parts = [(f"support{i}", g, leg_texture) for i, g in enumerate(_supports(rng, w, d, lift, reach))]
+    parts.append(("body", _body(rng, kind, w, d, h).transformed(None, (0.0, 0.0, lift)), _texture(rng)))
+    for i in range(int(rng.integers(0, 4))):
+        parts.append((f"part{i}", _attachment(rng, w, d, lift, h), _texture(rng)))
+    # the whole object turned about +z: no family-wide front (the body's long side is along x)
+    turn = rotation_z(rng.uniform(0, 2 * np.pi))
+    asm = Assembly()
+    for name, geom, texture in parts:
+        asm.add(name, geom.transformed(turn), texture)
+    return asm.to_mesh()
+
+
+#: family name (its ``render --source`` and its one category) -> generator of a seed
+COMPOSITE_FAMILIES = {"composite": composite_object, "framed": framed_object}
