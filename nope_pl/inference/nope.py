@@ -54,8 +54,6 @@ NOTHING_KNOWN_SETTING = "reference_frame_marginal"
 QUERY_ELEVATION_CHOICES = ("auto", "off")
 
 
-
-
 @dataclass
 class ReferenceBank:
     """Template latents predicted from one reference image, with how they were placed."""

@@ -47,7 +47,6 @@ _ESTIMATED = ("reference_frame_estimated", "reference_frame_marginal")
 _ON_ELEVATION = ("reference_frame_hint", *_ESTIMATED)
 
 
-
 class NopeModule(ReferencesFrozenEncoder, PoseModule):
     """NOPE training and evaluation.
 

@@ -121,10 +121,8 @@ _BODY_KINDS = ("slab", "block", "ellipsoid", "drum", "bowl")
 
 def _body(rng: np.random.Generator, kind: str, w: float, d: float, h: float) -> Geom:
     """The raised body, its bottom at z = 0, centred on the z axis."""
-    if kind in ("slab", "block"):
-        return box((w, d, h), (0.0, 0.0, h / 2))
-    if kind == "ellipsoid":
-        return ellipsoid((0.0, 0.0, h / 2), (w / 2, d / 2, h / 2))
+    if kind in ("slab", "block", "ellipsoid"):  # the stacked grammar's primitives (no draw)
+        return _part(rng, "box" if kind != "ellipsoid" else "ellipsoid", w, d, h)
     if kind == "drum":
         return frustum(w / 2, w / 2 * rng.uniform(0.7, 1.2), (0, 0, 0), (0, 0, h))
     # bowl: narrow at the bottom, open-looking wide top (closed, so it renders solid)
