@@ -100,4 +100,4 @@ def bank_torch_dtype(name: str):
     import torch
 
     check_bank_dtype(name, allow_auto=False)
-    return {"float32": None, "bfloat16": torch.bfloat16, "float16": torch.float16}[name]
+    return None if name == "float32" else getattr(torch, name)  # BANK_DTYPES are torch names
