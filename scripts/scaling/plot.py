@@ -30,11 +30,13 @@ ROWS = {
     "objects500+steps4x": (500, 9600, "training objects 40 -> 500, steps x4"),
     "objects500+mirrored": (500, 2400, "training objects 40 -> 500, + the mirror of each"),
     "objects500+hardpairs": (500, 2400, "training objects 40 -> 500, pairs >= 120 deg twice"),
+    "objects500+composites+steps2.6x": (500, 6300, "training objects 40 -> 500, + 2,000 composites, steps x2.6"),
 }
 #: rows that add data of another kind than more rendered objects: a marker of their own, off
 #: the objects and steps curves
 EXTRA_DATA_ROWS = {"objects500+mirrored": "+ mirrored objects",
-                   "objects500+hardpairs": "hard pairs twice"}
+                   "objects500+hardpairs": "hard pairs twice",
+                   "objects500+composites+steps2.6x": "+ 2,000 composites"}
 #: validations whose metrics.csv rows were lost, recovered elsewhere: steps2x (a second process
 #: started on the run by a script error reset the file at step 3,875) from its best.ckpt
 #: callback state; steps4x (every resume reset the file, fixed since: MetricsHistory) from the

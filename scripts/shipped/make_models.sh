@@ -5,29 +5,30 @@
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 PY="${PY:-.venv/bin/python}"
-ROW=objects500+steps2x
+ROW=objects500+composites+steps2.6x
 PROTOCOL_CKPT="runs/scaling/$ROW/nope/version_0/checkpoints/last.ckpt"
 GENERAL_CKPT=runs/nope_general/nope/version_0/checkpoints/last.ckpt
 OUT=docs/results/shipped
 mkdir -p "$OUT"
 
-# 1. nope_protocol: the scaling study's largest row (500 objects / category, 4,800 steps),
-#    chosen before its test figures were known (the longest run on the most data); the last
-#    checkpoint, no selection on the unseen categories.
+# 1. nope_protocol: 500 objects / category + 2,000 random composites, 6,300 steps (the recipe the
+#    held-out-category cross-validation adopted, fixed before its test figures were known); the
+#    last checkpoint, no selection on the unseen categories. Renders the composites first.
+[ -f data/composite_train/train/metaData_shapeNet.json ] || "$PY" -m nope_pl render --source composite \
+  --out data/composite_train --train 2000 --splits train --train-categories all --image-size 64
 [ -f "docs/results/scaling/${ROW}_table1.md" ] || bash scripts/scaling/run_row.sh "$ROW"
 if [ ! -f nope_pl/assets/models/nope_protocol/table1.md ]; then
   "$PY" scripts/ship_model.py nope_protocol "$PROTOCOL_CKPT" \
     --recipe "bash scripts/scaling/run_row.sh $ROW" \
-    --config configs/quickstart.yaml --config configs/scaling/objects500.yaml --config configs/scaling/steps2x.yaml \
-    --notes "The paper's protocol: trained on the 13 training categories only; its unseen figures are on categories it never saw."
+    --config configs/quickstart.yaml --config configs/scaling/objects500.yaml \
+    --config configs/scaling/composites.yaml --config configs/scaling/steps2.6x.yaml \
+    --notes "The paper's protocol: trained on the 13 training categories only, plus 2,000 random composites of primitives (no benchmark category); its unseen figures are on categories it never saw."
 fi
 
 # 2. The elevation heads: `protocol` (13 training categories + 2,000 random composites, 3,000
 #    steps, read with the mirror average) and `general` (all 23 categories + the composites),
 #    each chosen by the cross-validation over held-out categories (docs/results.md, "Choosing a
 #    head for new categories").
-[ -f data/composite_train/train/metaData_shapeNet.json ] || "$PY" -m nope_pl render --source composite \
-  --out data/composite_train --train 2000 --splits train --train-categories all --image-size 64
 [ -f nope_pl/assets/elevation/nope_small_kl_protocol.safetensors ] || {
   "$PY" -m nope_pl fit --config configs/elevation/protocol.yaml \
     --config configs/elevation/protocol_objects500.yaml --config configs/elevation/protocol_composites.yaml \
