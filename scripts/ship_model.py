@@ -1,7 +1,7 @@
 """Ship a trained checkpoint as a named model inside the package (nope_pl/assets/models/NAME).
 
     .venv/bin/python scripts/ship_model.py nope_protocol runs/.../last.ckpt \
-        --recipe "bash scripts/scaling/run_row.sh objects500+steps2x" \
+        --recipe "bash scripts/scaling/run_row.sh objects500+composites+steps2.6x" \
         --config configs/quickstart.yaml --config configs/scaling/objects500.yaml ...
 
 1. float16 weights + metadata + the evaluation config (nope_pl.inference.shipped);
