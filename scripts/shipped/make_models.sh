@@ -85,7 +85,20 @@ for pair in nope_protocol:protocol nope_general:general; do
   cp "$run/results.md" "$OUT/${name}_settings_query_prior.md"
   cp "$run/results.json" "$OUT/${name}_settings_query_prior.json"
 done
-# 5. The elevation estimate's uncertainty marginalised (three hypotheses), each model with its head.
+# 5. What `pose` does with nothing known (its default since 2026-12-17): the marginal with the
+#     query's elevation as evidence, each model with its head; beside 4b's hint row (like for like).
+for pair in nope_protocol:protocol nope_general:general; do
+  name=${pair%%:*} head=${pair##*:}
+  [ -f "$OUT/${name}_marginal_query_prior.json" ] && continue
+  "$PY" -m nope_pl test --ckpt_path "$name" \
+    --model.init_args.test_settings '[reference_frame_marginal]' --model.init_args.elevation_head "$head" \
+    --model.init_args.query_elevation_prior true
+  run=$(ls -td "runs/shipped/$name/test"/version_* | head -1)
+  cp "$run/results.md" "$OUT/${name}_marginal_query_prior.md"
+  cp "$run/results.json" "$OUT/${name}_marginal_query_prior.json"
+done
+
+# 5b. The same marginal without the query's elevation (three hypotheses), each model with its head.
 for pair in nope_protocol:protocol nope_general:general; do
   name=${pair%%:*} head=${pair##*:}
   [ -f "$OUT/${name}_marginal.json" ] && continue
