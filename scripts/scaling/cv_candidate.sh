@@ -3,8 +3,8 @@
 # categories (docs/results.md, "Judging hard pairs without the unseen categories"): baseline
 # fold k, then candidate fold k, so that an interrupted study still has paired folds.
 # The baseline is `objects500` unless a third argument names another row of configs/scaling
-# (overlays joined by `+`, composed left to right after configs/quickstart.yaml, as
-# scripts/scaling/run_row.sh reads them); the candidate is the baseline plus OVERLAY.
+# (overlays joined by `+`, composed left to right after configs/quickstart.yaml:
+# row_configs in scripts/scaling/rows.sh); the candidate is the baseline plus OVERLAY.
 # Resumable: a fold recorded in docs/results/unet_cv/NAME.json is not trained again (the
 # baseline's folds are shared by every candidate), an interrupted one resumes.
 #   bash scripts/scaling/cv_candidate.sh NAME OVERLAY.yaml [BASELINE]
@@ -16,12 +16,9 @@ NAME=$1 OVERLAY=$2 BASELINE=${3:-objects500}
 [ -f "$OVERLAY" ] || { echo "$0: overlay $OVERLAY not found" >&2; exit 2; }
 cd "$(dirname "$0")/../.."
 PY="${PY:-.venv/bin/python}"
-BASE=(--config configs/quickstart.yaml)
-IFS=+ read -ra PARTS <<< "$BASELINE"
-for part in "${PARTS[@]}"; do
-  [ -f "configs/scaling/$part.yaml" ] || { echo "$0: baseline $BASELINE: configs/scaling/$part.yaml not found" >&2; exit 2; }
-  BASE+=(--config "configs/scaling/$part.yaml")
-done
+source scripts/scaling/rows.sh
+row_configs "$BASELINE" || { echo "$0: baseline $BASELINE is not a row of configs/scaling" >&2; exit 2; }
+BASE=("${ROW_CONFIGS[@]}")
 for k in 0 1 2 3; do
   "$PY" scripts/scaling/category_cv.py "$BASELINE" --only "$k" "${BASE[@]}"
   "$PY" scripts/scaling/category_cv.py "$NAME" --only "$k" "${BASE[@]}" --config "$OVERLAY"

@@ -5,8 +5,6 @@
 #   nohup bash scripts/scaling/cv_composites.sh > runs/unet_cv/composites.log 2>&1 &
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-PY="${PY:-.venv/bin/python}"
-# the extra shape family, once (a complete render is a no-op; an interrupted one resumes)
-"$PY" -m nope_pl render --source composite --out data/composite_train --train 2000 \
-  --splits train --train-categories all --image-size 64
+source scripts/scaling/rows.sh
+render_family composite data/composite_train  # once; a complete render is a no-op
 exec bash scripts/scaling/cv_candidate.sh objects500+composites configs/scaling/composites.yaml

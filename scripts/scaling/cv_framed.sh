@@ -5,10 +5,8 @@
 #   nohup bash scripts/scaling/cv_framed.sh > runs/unet_cv/framed.log 2>&1 &
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-PY="${PY:-.venv/bin/python}"
+source scripts/scaling/rows.sh
 # the two extra shape families, once (a complete render is a no-op; an interrupted one resumes)
-"$PY" -m nope_pl render --source composite --out data/composite_train --train 2000 \
-  --splits train --train-categories all --image-size 64
-"$PY" -m nope_pl render --source framed --out data/framed_train --train 2000 \
-  --splits train --train-categories all --image-size 64
+render_family composite data/composite_train
+render_family framed data/framed_train
 exec bash scripts/scaling/cv_candidate.sh objects500+composites+framed configs/scaling/framed.yaml objects500+composites

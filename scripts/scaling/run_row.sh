@@ -11,15 +11,13 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 NAME="$1"; shift || true
 PY="${PY:-.venv/bin/python}"
-CONFIGS=(--config configs/quickstart.yaml)
+source scripts/scaling/rows.sh
+row_configs "$NAME"
+CONFIGS=("${ROW_CONFIGS[@]}")
 RUN_DIR=runs/quickstart/nope
 if [ "$NAME" != "quickstart" ]; then
-  IFS=+ read -ra OVERLAYS <<< "$NAME"
-  for overlay in "${OVERLAYS[@]}"; do
-    CONFIGS+=(--config "configs/scaling/$overlay.yaml")
-  done
   RUN_DIR="runs/scaling/$NAME/nope"
-  if [ "${#OVERLAYS[@]}" -gt 1 ]; then  # a composed row logs into its own run folder
+  if [[ "$NAME" == *+* ]]; then  # a composed row logs into its own run folder
     CONFIGS+=(--trainer.default_root_dir "runs/scaling/$NAME")
     CONFIGS+=(--trainer.logger '[{class_path: lightning.pytorch.loggers.CSVLogger, init_args: {save_dir: runs/scaling/'"$NAME"', name: nope}}]')
   fi

@@ -10,12 +10,29 @@ PROTOCOL_CKPT="runs/scaling/$ROW/nope/version_0/checkpoints/last.ckpt"
 GENERAL_CKPT=runs/nope_general/nope/version_0/checkpoints/last.ckpt
 OUT=docs/results/shipped
 mkdir -p "$OUT"
+source scripts/scaling/rows.sh  # render_family
+
+# One `test` of each shipped model with the elevation head it is paired with (pose's default),
+# unless its figures exist: settings_run SUFFIX SETTINGS [more test args]
+#   -> $OUT/<model>_SUFFIX.md and .json
+settings_run() {
+  local suffix=$1 settings=$2 pair name head run
+  shift 2
+  for pair in nope_protocol:protocol nope_general:general; do
+    name=${pair%%:*} head=${pair##*:}
+    [ -f "$OUT/${name}_${suffix}.json" ] && continue
+    "$PY" -m nope_pl test --ckpt_path "$name" --model.init_args.test_settings "$settings" \
+      --model.init_args.elevation_head "$head" "$@"
+    run=$(ls -td "runs/shipped/$name/test"/version_* | head -1)
+    cp "$run/results.md" "$OUT/${name}_${suffix}.md"
+    cp "$run/results.json" "$OUT/${name}_${suffix}.json"
+  done
+}
 
 # 1. nope_protocol: 500 objects / category + 2,000 random composites, 6,300 steps (the recipe the
 #    held-out-category cross-validation adopted, fixed before its test figures were known); the
 #    last checkpoint, no selection on the unseen categories. Renders the composites first.
-[ -f data/composite_train/train/metaData_shapeNet.json ] || "$PY" -m nope_pl render --source composite \
-  --out data/composite_train --train 2000 --splits train --train-categories all --image-size 64
+[ -f data/composite_train/train/metaData_shapeNet.json ] || render_family composite data/composite_train
 [ -f "docs/results/scaling/${ROW}_table1.md" ] || bash scripts/scaling/run_row.sh "$ROW"
 if [ ! -f nope_pl/assets/models/nope_protocol/table1.md ]; then
   "$PY" scripts/ship_model.py nope_protocol "$PROTOCOL_CKPT" \
@@ -62,52 +79,16 @@ fi
   --data-root data/quickstart --out "$OUT/degradation"
 
 # 4. Nothing known of the reference: elevation hint (true) vs estimated, both shipped models.
-#    Each model with the head it is paired with (pose's default).
-for pair in nope_protocol:protocol nope_general:general; do
-  name=${pair%%:*} head=${pair##*:}
-  [ -f "$OUT/${name}_settings.json" ] && continue
-  "$PY" -m nope_pl test --ckpt_path "$name" \
-    --model.init_args.test_settings '[reference_frame_hint, reference_frame_estimated]' \
-    --model.init_args.elevation_head "$head"
-  run=$(ls -td "runs/shipped/$name/test"/version_* | head -1)
-  cp "$run/results.md" "$OUT/${name}_settings.md"
-  cp "$run/results.json" "$OUT/${name}_settings.json"
-done
+settings_run settings '[reference_frame_hint, reference_frame_estimated]'
 # 4b. The same with the query's own elevation as evidence (query_elevation_prior; pose's
 #     default with nothing known since 2026-12-17): hint + estimated, both shipped models.
-for pair in nope_protocol:protocol nope_general:general; do
-  name=${pair%%:*} head=${pair##*:}
-  [ -f "$OUT/${name}_settings_query_prior.json" ] && continue
-  "$PY" -m nope_pl test --ckpt_path "$name" \
-    --model.init_args.test_settings '[reference_frame_hint, reference_frame_estimated]' \
-    --model.init_args.elevation_head "$head" --model.init_args.query_elevation_prior true
-  run=$(ls -td "runs/shipped/$name/test"/version_* | head -1)
-  cp "$run/results.md" "$OUT/${name}_settings_query_prior.md"
-  cp "$run/results.json" "$OUT/${name}_settings_query_prior.json"
-done
+settings_run settings_query_prior '[reference_frame_hint, reference_frame_estimated]' \
+  --model.init_args.query_elevation_prior true
 # 5. What `pose` does with nothing known (its default since 2026-12-17): the marginal with the
-#     query's elevation as evidence, each model with its head; beside 4b's hint row (like for like).
-for pair in nope_protocol:protocol nope_general:general; do
-  name=${pair%%:*} head=${pair##*:}
-  [ -f "$OUT/${name}_marginal_query_prior.json" ] && continue
-  "$PY" -m nope_pl test --ckpt_path "$name" \
-    --model.init_args.test_settings '[reference_frame_marginal]' --model.init_args.elevation_head "$head" \
-    --model.init_args.query_elevation_prior true
-  run=$(ls -td "runs/shipped/$name/test"/version_* | head -1)
-  cp "$run/results.md" "$OUT/${name}_marginal_query_prior.md"
-  cp "$run/results.json" "$OUT/${name}_marginal_query_prior.json"
-done
-
-# 5b. The same marginal without the query's elevation (three hypotheses), each model with its head.
-for pair in nope_protocol:protocol nope_general:general; do
-  name=${pair%%:*} head=${pair##*:}
-  [ -f "$OUT/${name}_marginal.json" ] && continue
-  "$PY" -m nope_pl test --ckpt_path "$name" \
-    --model.init_args.test_settings '[reference_frame_marginal]' --model.init_args.elevation_head "$head"
-  run=$(ls -td "runs/shipped/$name/test"/version_* | head -1)
-  cp "$run/results.md" "$OUT/${name}_marginal.md"
-  cp "$run/results.json" "$OUT/${name}_marginal.json"
-done
+#    query's elevation as evidence; beside 4b's hint row (like for like).
+settings_run marginal_query_prior '[reference_frame_marginal]' --model.init_args.query_elevation_prior true
+# 5b. The same marginal without the query's elevation (three hypotheses).
+settings_run marginal '[reference_frame_marginal]'
 
 # 6. Table 2 (occlusion) of both models, the paper's protocol.
 [ -f "$OUT/occlusion/occlusion.json" ] || "$PY" -m nope_pl sweep occlusion \
