@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import csv
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import matplotlib
@@ -20,17 +22,20 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-HERE = Path(__file__).resolve().parents[2] / "docs" / "results" / "scaling"
-#: row name -> (training objects per category, steps, what changes vs the quickstart)
+REPO = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(REPO))
+HERE = REPO / "docs" / "results" / "scaling"
+#: row name -> what it changes vs the quickstart (its objects per category and steps are read
+#: from the row's configs, their one owner: `row_configs` of scripts/scaling/rows.sh)
 ROWS = {
-    "quickstart": (40, 2400, "baseline"),
-    "objects150": (150, 2400, "training objects 40 -> 150"),
-    "objects500": (500, 2400, "training objects 40 -> 500"),
-    "objects500+steps2x": (500, 4800, "training objects 40 -> 500, steps x2"),
-    "objects500+steps4x": (500, 9600, "training objects 40 -> 500, steps x4"),
-    "objects500+mirrored": (500, 2400, "training objects 40 -> 500, + the mirror of each"),
-    "objects500+hardpairs": (500, 2400, "training objects 40 -> 500, pairs >= 120 deg twice"),
-    "objects500+composites+steps2.6x": (500, 6300, "training objects 40 -> 500, + 2,000 composites, steps x2.6"),
+    "quickstart": "baseline",
+    "objects150": "training objects 40 -> 150",
+    "objects500": "training objects 40 -> 500",
+    "objects500+steps2x": "training objects 40 -> 500, steps x2",
+    "objects500+steps4x": "training objects 40 -> 500, steps x4",
+    "objects500+mirrored": "training objects 40 -> 500, + the mirror of each",
+    "objects500+hardpairs": "training objects 40 -> 500, pairs >= 120 deg twice",
+    "objects500+composites+steps2.6x": "training objects 40 -> 500, + 2,000 composites, steps x2.6",
 }
 #: rows that add data of another kind than more rendered objects: a marker of their own, off
 #: the objects and steps curves
@@ -44,16 +49,39 @@ EXTRA_DATA_ROWS = {"objects500+mirrored": "+ mirrored objects",
 RECOVERED_VAL = {"objects500+steps2x": {1600: 33.12}, "objects500+steps4x": {3200: 34.2, 6400: 32.5}}
 
 
+def row_facts(name: str) -> tuple[int, int]:
+    """(training objects per category, training steps) of a row, from its composed configs."""
+    import yaml
+
+    from nope_pl.lit.cli import expand_config_defaults
+
+    out = subprocess.run(["bash", "-c", 'source scripts/scaling/rows.sh && row_configs "$1" '
+                          '&& printf "%s\\n" "${ROW_CONFIGS[@]}"', "_", name],
+                         cwd=REPO, check=True, capture_output=True, text=True).stdout.split()
+    facts: dict[str, int] = {}
+    args = expand_config_defaults(out)
+    for flag, path in zip(args, args[1:], strict=False):
+        if flag != "--config":
+            continue
+        cfg = yaml.safe_load((REPO / path).read_text()) or {}
+        steps = (cfg.get("trainer") or {}).get("max_steps")
+        train = ((((cfg.get("data") or {}).get("init_args") or {}).get("render") or {})
+                 .get("objects_per_category") or {}).get("train")
+        facts.update({k: v for k, v in (("steps", steps), ("objects", train)) if v is not None})
+    return facts["objects"], facts["steps"]
+
+
 def _mean(table: dict, split: str, k: str, what: str) -> float:
     return table["settings"]["benchmark"][split]["mean"][k][what]
 
 
 def main() -> None:
     rows = []
-    for name, (objects, steps, change) in ROWS.items():
+    for name, change in ROWS.items():
         path = HERE / f"{name}_table1.json"
         if not path.is_file():
             continue
+        objects, steps = row_facts(name)
         t = json.loads(path.read_text())
         rows.append((name, objects, steps, change, {
             "unseen_top1": _mean(t, "unseen", "top1", "acc30"),
@@ -90,14 +118,13 @@ def main() -> None:
     fig.savefig(HERE / "acc_vs_objects.png", dpi=110)
 
     fig, ax = plt.subplots(figsize=(6, 4))
-    for name, objects, *_ in rows:
+    for name, objects, steps, *_ in rows:
         log = HERE / f"{name}_metrics.csv"
         if not log.is_file():
             continue
         pts = [(int(r["step"]) + 1, float(r["val/acc30"])) for r in csv.DictReader(log.open())
                if r.get("val/acc30")]
         pts = sorted(set(pts) | set(RECOVERED_VAL.get(name, {}).items()))
-        steps = ROWS[name][1]
         ax.plot(*zip(*pts, strict=True), marker="o",
                 label=f"{objects} objects/category" + (f", {steps:,} steps" if steps != 2400 else "")
                 + (f" {EXTRA_DATA_ROWS[name]}" if name in EXTRA_DATA_ROWS else ""))
