@@ -3,7 +3,7 @@
 #                             configs/scaling/<part>.yaml for each `+`-joined part, left to
 #                             right ("quickstart" alone is the baseline row, no overlay)
 #   render_family SOURCE OUT  the 2,000 training objects of an extra shape family (`render
-#                             --source composite|framed`); a complete render is a no-op, an
+#                             --source composite|framed|bilateral`); a complete render is a no-op, an
 #                             interrupted one resumes
 row_configs() {
   ROW_CONFIGS=(--config configs/quickstart.yaml)

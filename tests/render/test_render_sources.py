@@ -229,8 +229,8 @@ def _underside_heights(mesh: trimesh.Trimesh, n: int = 11) -> np.ndarray:
     with np.errstate(divide="ignore", invalid="ignore"):
         u = ((p[..., 0] - a[..., 0]) * (c[..., 1] - a[..., 1]) - (c[..., 0] - a[..., 0]) * (p[..., 1] - a[..., 1])) / det
         v = ((b[..., 0] - a[..., 0]) * (p[..., 1] - a[..., 1]) - (p[..., 0] - a[..., 0]) * (b[..., 1] - a[..., 1])) / det
-    inside = (np.abs(det) > 1e-12) & (u >= 0) & (v >= 0) & (u + v <= 1)
-    z = (1 - u - v) * tri[None, :, 0, 2] + u * tri[None, :, 1, 2] + v * tri[None, :, 2, 2]
+        inside = (np.abs(det) > 1e-12) & (u >= 0) & (v >= 0) & (u + v <= 1)
+        z = (1 - u - v) * tri[None, :, 0, 2] + u * tri[None, :, 1, 2] + v * tri[None, :, 2, 2]
     first = np.where(inside, z, np.inf).min(1)
     first[np.isinf(first)] = np.nan
     return (first - lo[2]) / (hi[2] - lo[2])
@@ -259,7 +259,7 @@ def test_framed_composites_are_raised_off_the_ground(tmp_path):
         stacked.append(np.nanmean(_underside_heights(composite_object(seed)) > 0.1))
     assert min(raised) > 0.3 and np.mean(raised) > 0.5, raised  # a gap under the object (0.62)
     assert np.mean(stacked) < 0.25, stacked  # a composite stands on its base (0.14)
-    assert set(COMPOSITE_FAMILIES) == {"composite", "framed"}
+    assert set(COMPOSITE_FAMILIES) == {"composite", "framed", "bilateral"}
     out = render_dataset(tmp_path / "ds", {"train": 2}, image_size=32, workers=0, splits=["train"],
                          source="framed", train_categories="all", progress=False)
     records = json.loads((out / "train" / METADATA_NAME).read_text())
@@ -270,3 +270,37 @@ def test_framed_composites_are_raised_off_the_ground(tmp_path):
     with pytest.raises(ValueError, match="the framed source is none of the paper's 13"):
         render_dataset(tmp_path / "ds2", {"train": 2}, image_size=32, workers=0, splits=["train"],
                        source="framed", progress=False)
+
+
+def test_bilateral_composites_are_mirror_symmetric_with_unlike_ends(tmp_path):
+    """`--source bilateral`: the third grammar is mirror-symmetric across the x-z plane in
+    shape (the first surface above every ground point equals its mirror point's, exactly) and
+    in colour (its textures read (x, |y|, z)), while its two ends differ (the footprint turned
+    180 degrees about +z is not the footprint): a view and the view from the mirrored camera
+    are mirror images, a view and the view from behind are not."""
+    from nope_pl.render.procedural.composite import bilateral_object, composite_object
+    from nope_pl.render.procedural.textures import Checker
+
+    np.testing.assert_array_equal(bilateral_object(5).vertices, bilateral_object(5).vertices)
+    n = 15
+    for seed in range(6):
+        m = bilateral_object(seed)
+        lo, hi = m.bounds
+        np.testing.assert_allclose((lo + hi) / 2, 0.0, atol=1e-6)
+        assert np.linalg.norm(hi - lo) == pytest.approx(1.0, abs=1e-6)
+        H = _underside_heights(m, n).reshape(n, n)  # rows: y, columns: x
+        np.testing.assert_allclose(H, H[::-1], atol=1e-9, equal_nan=True, err_msg=f"seed {seed}")
+        turned = H[::-1, ::-1]  # 180 degrees about +z
+        assert np.mean(np.isnan(H) != np.isnan(turned)) > 0.05, seed  # front is not back
+    asym = _underside_heights(composite_object(1), n).reshape(n, n)
+    assert np.nanmax(np.abs(asym - asym[::-1])) > 0.1  # the stacked grammar is not symmetric
+    p = np.random.default_rng(0).uniform(-0.5, 0.5, (50, 3))
+    tex = Checker(colour=(1, 0, 0), colour2=(0, 0, 1), period=0.07, mirror_y=True, seed=3)
+    np.testing.assert_array_equal(tex(p), tex(p * [1, -1, 1]))
+    assert not np.array_equal(Checker(period=0.07, seed=3)(p), Checker(period=0.07, seed=3)(p * [1, -1, 1]))
+    out = render_dataset(tmp_path / "ds", {"train": 2}, image_size=32, workers=0, splits=["train"],
+                         source="bilateral", train_categories="all", progress=False)
+    records = json.loads((out / "train" / METADATA_NAME).read_text())
+    assert [r["category_name"] for r in records] == ["bilateral"] * 2
+    np.testing.assert_array_equal(load_record_mesh(records[0]).vertices,
+                                  bilateral_object(records[0]["mesh_source"]["seed"]).vertices)

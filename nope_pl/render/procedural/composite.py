@@ -17,13 +17,24 @@ a handle arc, a part on top. Thin parts, gaps under the object and overhangs: th
 contact and the visible underside change with the elevation in ways a stacked composite
 cannot show.
 
-``composite_object(seed)`` and ``framed_object(seed)`` are pure functions of the seed (two
-separate random streams): the mesh is normalised like every procedural object (+z up, bbox
+A third grammar, ``bilateral_object`` (``render --source bilateral``), makes objects that are
+mirror-symmetric, like most made things (and most of the 13 training categories), yet on random
+shapes: a spine of 2-4 parts of unequal sizes along x on the plane y = 0 (so the two ends
+differ), pairs of side parts mirrored across that plane (each side part anywhere, tilted, its
+twin the exact reflection), and textures evaluated on (x, |y|, z). Seen from one side it is
+the mirror image of the other side, and its front is not its back: the view turned 180 degrees
+about the vertical is the reference's mirror image, a rule the U-Net can learn on shapes of no
+benchmark category.
+
+``composite_object(seed)``, ``framed_object(seed)`` and ``bilateral_object(seed)`` are pure
+functions of the seed (separate random streams): the mesh is normalised like every procedural object (+z up, bbox
 centre at the origin, bbox diagonal 1). :data:`COMPOSITE_FAMILIES` maps each family's name (its
 ``--source`` and its one category) to its generator.
 """
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 import numpy as np
 import trimesh
@@ -51,7 +62,7 @@ from nope_pl.render.procedural.textures import (
     random_colour,
 )
 
-__all__ = ["COMPOSITE_FAMILIES", "composite_object", "framed_object"]
+__all__ = ["COMPOSITE_FAMILIES", "bilateral_object", "composite_object", "framed_object"]
 
 _KINDS = ("box", "cylinder", "frustum", "ellipsoid", "lathe")
 _BASE_KINDS = ("box", "cylinder", "frustum", "lathe")  # a flat bottom: the object stands
@@ -222,5 +233,51 @@ def framed_object(seed: int) -> trimesh.Trimesh:
     return asm.to_mesh()
 
 
+def bilateral_object(seed: int) -> trimesh.Trimesh:
+    """One random mirror-symmetric composite (see the module docstring): symmetric across the
+    x-z plane in shape and colour, its +x and -x ends unlike."""
+    rng = np.random.default_rng([int(seed), 0xB1, 0x5E])
+    asm = Assembly()
+
+    def mirrored_texture() -> Texture:
+        return replace(_texture(rng), mirror_y=True)
+
+    # the spine: parts on y = 0 (z-axis primitives turned by a right angle about z and tilted
+    # about y stay symmetric across the x-z plane), each overlapping the one before along x
+    spine = []  # (x centre, length along x, width along y, bottom, top) of each spine part
+    x_end = 0.0
+    for i in range(int(rng.integers(2, 5))):
+        kind = str(rng.choice(_KINDS if i else _BASE_KINDS))
+        length, width, h = rng.uniform(0.15, 0.9), rng.uniform(0.15, 0.8), rng.uniform(0.08, 0.8)
+        if i and rng.uniform() < 0.3:  # on top of an earlier spine part
+            xc, plen, _, _, ptop = spine[int(rng.integers(len(spine)))]
+            x, z0 = xc + rng.uniform(-0.3, 0.3) * plen, ptop
+        else:  # in front of the spine so far, on the ground or part-way up
+            x = x_end + length / 2 - rng.uniform(0.1, 0.4) * length if i else 0.0
+            z0 = 0.0 if not i or rng.uniform() < 0.5 else rng.uniform(0.0, 0.5) * spine[-1][4]
+        geom = _part(rng, kind, length, width, h)
+        if rng.uniform() < 0.5:  # a right angle about z (lengthwise or crosswise)
+            geom = geom.transformed(rotation_z(np.pi / 2))
+        if i and rng.uniform() < 0.3:  # lying or leaning in the x-z plane
+            geom = geom.transformed(rotation_y(rng.uniform(-np.pi / 2, np.pi / 2)), (0.0, 0.0, h / 2))
+        asm.add(f"spine{i}", geom.transformed(None, (x, 0.0, z0)), mirrored_texture())
+        spine.append((x, length, width, z0, z0 + h))
+        x_end = max(x_end, x + length / 2)
+    # 0-3 pairs of side parts: one anywhere on the +y side, its twin the reflection
+    for i in range(int(rng.integers(0, 4))):
+        xc, plen, pwid, bottom, top = spine[int(rng.integers(len(spine)))]
+        kind = str(rng.choice(_KINDS))
+        w, d, h = rng.uniform(0.05, 0.4), rng.uniform(0.05, 0.4), rng.uniform(0.05, 0.5)
+        geom = _part(rng, kind, w, d, h).transformed(rotation_z(rng.uniform(0, np.pi)))
+        geom = geom.transformed(rotation_x(-rng.uniform(0.0, 0.8)))  # leaning outwards
+        at = (xc + rng.uniform(-0.45, 0.45) * plen, pwid / 2 * rng.uniform(0.6, 1.0) + d * 0.3,
+              bottom + (top - bottom) * rng.uniform(-0.2, 0.8))
+        side = geom.transformed(None, at)
+        texture = mirrored_texture()
+        asm.add(f"side{i}", side, texture)
+        asm.add(f"side{i}_twin", side.mirrored_y(), texture)
+    return asm.to_mesh()
+
+
 #: family name (its ``render --source`` and its one category) -> generator of a seed
-COMPOSITE_FAMILIES = {"composite": composite_object, "framed": framed_object}
+COMPOSITE_FAMILIES = {"composite": composite_object, "framed": framed_object, "bilateral": bilateral_object}

@@ -53,6 +53,10 @@ class Geom:
     def scaled(self, s: Sequence[float] | float) -> Geom:
         return Geom(self.vertices * np.asarray(s, dtype=float), self.faces)
 
+    def mirrored_y(self) -> Geom:
+        """The reflection across the x-z plane (y -> -y), faces re-wound to stay outward."""
+        return Geom(self.vertices * [1.0, -1.0, 1.0], self.faces[:, ::-1].copy())
+
     @staticmethod
     def concatenate(geoms: Sequence[Geom]) -> Geom:
         offsets = np.cumsum([0] + [len(g.vertices) for g in geoms[:-1]])

@@ -9,7 +9,8 @@ an object's appearance is a pure function of its seed.
 
 ``axisymmetric=True`` evaluates a texture on (radius, 0, z) instead of (x, y, z): the result is
 invariant under rotations about +z, which symmetric categories (bottle) need so that their
-recorded symmetry also holds for their appearance.
+recorded symmetry also holds for their appearance. ``mirror_y=True`` evaluates it on
+(x, |y|, z): the same colour on both sides of the x-z plane, for mirror-symmetric objects.
 """
 
 from __future__ import annotations
@@ -93,6 +94,7 @@ class Texture(ABC):
     noise_freq: float = 6.0  # cycles per object diagonal
     seed: int = 0
     axisymmetric: bool = False
+    mirror_y: bool = False
     #: longest edge kept (fraction of the object diagonal): resolution of noise and shading
     max_edge_fraction: float = 0.1
     #: shortest edge split to sharpen a pattern boundary (fraction of the object diagonal)
@@ -109,6 +111,8 @@ class Texture(ABC):
         p = np.asarray(points, dtype=float)
         if self.axisymmetric:
             p = np.stack([np.linalg.norm(p[:, :2], axis=1), np.zeros(len(p)), p[:, 2]], -1)
+        elif self.mirror_y:
+            p = np.stack([p[:, 0], np.abs(p[:, 1]), p[:, 2]], -1)
         colours = self._pattern(p, scale)
         if noise and self.noise > 0:
             n = fbm(p * (scale * self.noise_freq), self.seed) - 0.5
