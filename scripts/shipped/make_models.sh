@@ -10,7 +10,7 @@ PROTOCOL_CKPT="runs/scaling/$ROW/nope/version_0/checkpoints/last.ckpt"
 GENERAL_CKPT=runs/nope_general/nope/version_0/checkpoints/last.ckpt
 OUT=docs/results/shipped
 mkdir -p "$OUT"
-source scripts/scaling/rows.sh  # render_family
+source scripts/scaling/rows.sh  # row_configs, render_family
 
 # One `test` of each shipped model with the elevation head it is paired with (pose's default),
 # unless its figures exist: settings_run SUFFIX SETTINGS [more test args]
@@ -35,10 +35,9 @@ settings_run() {
 [ -f data/composite_train/train/metaData_shapeNet.json ] || render_family composite data/composite_train
 [ -f "docs/results/scaling/${ROW}_table1.md" ] || bash scripts/scaling/run_row.sh "$ROW"
 if [ ! -f nope_pl/assets/models/nope_protocol/table1.md ]; then
+  row_configs "$ROW"  # the row's configs, as run_row.sh composes them
   "$PY" scripts/ship_model.py nope_protocol "$PROTOCOL_CKPT" \
-    --recipe "bash scripts/scaling/run_row.sh $ROW" \
-    --config configs/quickstart.yaml --config configs/scaling/objects500.yaml \
-    --config configs/scaling/composites.yaml --config configs/scaling/steps2.6x.yaml \
+    --recipe "bash scripts/scaling/run_row.sh $ROW" "${ROW_CONFIGS[@]}" \
     --notes "The paper's protocol: trained on the 13 training categories only, plus 2,000 random composites of primitives (no benchmark category); its unseen figures are on categories it never saw."
 fi
 
