@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# The bilateral-composites cross-validation of docs/results.md ("Judging mirror-symmetric
+# composites in the U-Net's data"), resumable (scripts/scaling/cv_candidate.sh); the baseline is
+# the adopted `objects500+composites` (the framed composites were not adopted), whose four folds
+# are recorded.
+#   nohup bash scripts/scaling/cv_bilateral.sh > runs/unet_cv/bilateral.log 2>&1 &
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+source scripts/scaling/rows.sh
+# the two extra shape families, once (a complete render is a no-op; an interrupted one resumes)
+render_family composite data/composite_train
+render_family bilateral data/bilateral_train
+exec bash scripts/scaling/cv_candidate.sh objects500+composites+bilateral configs/scaling/bilateral.yaml objects500+composites
