@@ -65,7 +65,9 @@ class PoseErrorResult:
         """Flat ``{"bottle/top1/median": ..., "bottle/top1/acc30": ..., "mean/top1/acc30": ...}``.
 
         Groups are the category names, ``"overall"`` and ``"mean"``; median in degrees,
-        accuracies in percent. Empty categories (NaN) are left out unless ``include_empty``.
+        accuracies in percent, and for top-1 the flips (``top1/flip150``, percent of errors of
+        ``FLIP_THRESHOLD_DEG`` or more). Empty categories (NaN) are left out unless
+        ``include_empty``.
         """
         groups = {**self.per_category, "overall": self.overall, "mean": self.category_mean}
         out: dict[str, float] = {}
@@ -77,6 +79,8 @@ class PoseErrorResult:
                 out[f"{key}/median"] = stats.median_deg
                 for threshold, acc in stats.acc_pct.items():
                     out[f"{key}/acc{_format_threshold(threshold)}"] = acc
+                if k == 1:
+                    out[f"{key}/flip{FLIP_THRESHOLD_DEG:g}"] = stats.flip_pct
         return out
 
 

@@ -103,7 +103,7 @@ def test_flat_dict_keys_for_logging():
     assert flat["test/mean/top1/median"] == 27.5
     groups = {key.split("/")[1] for key in flat}
     assert groups == {"bottle", "mug", "overall", "mean"}
-    assert len(flat) == 4 * 2 * 3  # groups x top-k x (median + 2 accuracies)
+    assert len(flat) == 4 * (2 * 3 + 1)  # groups x (top-k x (median + 2 accuracies) + top-1 flips)
 
 
 def test_topk_larger_than_candidates_raises():
@@ -171,3 +171,6 @@ def test_flips_are_the_share_of_errors_of_150_degrees_or_more():
     result = metric.compute()
     assert result.per_category["bottle"][1].flip_pct == 50.0
     assert result.category_mean[1].flip_pct == 50.0  # the only non-empty category
+    flat = result.to_flat_dict(prefix="val/unseen/")  # logged beside the accuracies (top-1)
+    assert flat["val/unseen/bottle/top1/flip150"] == 50.0
+    assert flat["val/unseen/mean/top1/flip150"] == 50.0
