@@ -8,6 +8,5 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 source scripts/scaling/rows.sh
 # the two extra shape families, once (a complete render is a no-op; an interrupted one resumes)
-render_family composite data/composite_train
-render_family bilateral data/bilateral_train
+render_family composite bilateral
 exec bash scripts/scaling/cv_candidate.sh objects500+composites+bilateral configs/scaling/bilateral.yaml objects500+composites

@@ -6,5 +6,5 @@
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 source scripts/scaling/rows.sh
-render_family composite data/composite_train  # once; a complete render is a no-op
+render_family composite  # once; a complete render is a no-op
 exec bash scripts/scaling/cv_candidate.sh objects500+composites configs/scaling/composites.yaml

@@ -7,6 +7,5 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 source scripts/scaling/rows.sh
 # the two extra shape families, once (a complete render is a no-op; an interrupted one resumes)
-render_family composite data/composite_train
-render_family framed data/framed_train
+render_family composite framed
 exec bash scripts/scaling/cv_candidate.sh objects500+composites+framed configs/scaling/framed.yaml objects500+composites

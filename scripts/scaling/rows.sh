@@ -2,8 +2,9 @@
 #   row_configs NAME          the array ROW_CONFIGS: configs/quickstart.yaml, then
 #                             configs/scaling/<part>.yaml for each `+`-joined part, left to
 #                             right ("quickstart" alone is the baseline row, no overlay)
-#   render_family SOURCE OUT  the 2,000 training objects of an extra shape family (`render
-#                             --source composite|framed|bilateral`); a complete render is a no-op, an
+#   render_family FAMILY...   the 2,000 training objects of each extra shape family (`render
+#                             --source composite|framed|bilateral`) in data/<FAMILY>_train, the
+#                             folder the overlays name; a complete render is a no-op, an
 #                             interrupted one resumes
 row_configs() {
   ROW_CONFIGS=(--config configs/quickstart.yaml)
@@ -17,6 +18,9 @@ row_configs() {
 }
 
 render_family() {
-  "${PY:-.venv/bin/python}" -m nope_pl render --source "$1" --out "$2" --train 2000 \
-    --splits train --train-categories all --image-size 64
+  local family
+  for family in "$@"; do
+    "${PY:-.venv/bin/python}" -m nope_pl render --source "$family" --out "data/${family}_train" \
+      --train 2000 --splits train --train-categories all --image-size 64
+  done
 }
