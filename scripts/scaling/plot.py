@@ -14,7 +14,6 @@ from __future__ import annotations
 import csv
 import json
 import subprocess
-import sys
 from pathlib import Path
 
 import matplotlib
@@ -23,7 +22,6 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(REPO))
 HERE = REPO / "docs" / "results" / "scaling"
 #: row name -> what it changes vs the quickstart (its objects per category and steps are read
 #: from the row's configs, their one owner: `row_configs` of scripts/scaling/rows.sh)

@@ -32,7 +32,7 @@ settings_run() {
 # 1. nope_protocol: 500 objects / category + 2,000 random composites, 6,300 steps (the recipe the
 #    held-out-category cross-validation adopted, fixed before its test figures were known); the
 #    last checkpoint, no selection on the unseen categories. Renders the composites first.
-[ -f data/composite_train/train/metaData_shapeNet.json ] || render_family composite
+render_family composite  # a complete render is a no-op
 [ -f "docs/results/scaling/${ROW}_table1.md" ] || bash scripts/scaling/run_row.sh "$ROW"
 if [ ! -f nope_pl/assets/models/nope_protocol/table1.md ]; then
   row_configs "$ROW"  # the row's configs, as run_row.sh composes them
