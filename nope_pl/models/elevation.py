@@ -10,9 +10,12 @@ The head classifies the elevation into bins over [0, 90] degrees (the benchmark'
 hemisphere), trained with Gaussian soft targets; the estimate is the mean of the predicted
 distribution and its uncertainty the standard deviation.
 
+Several heads trained on different data can be read together (:class:`ElevationEnsemble`: their
+predicted distributions averaged), one file like a single head.
+
 Files: ``<name>.safetensors`` (float16 weights) and ``<name>.json`` (architecture, the
 encoder's fingerprint, the training data and measured error), written by :func:`save_head` and
-read weights-only by :func:`load_head`.
+read weights-only by :func:`load_head`; an ensemble's JSON lists each member's architecture.
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ from nope_pl.geometry.conventions import spherical_from_direction
 __all__ = [
     "SHIPPED_HEADS",
     "ElevationConfig",
+    "ElevationEnsemble",
     "ElevationEstimate",
     "ElevationHead",
     "load_head",
@@ -193,8 +197,51 @@ class ElevationHead(nn.Module):
         return ElevationEstimate(mean, std, prob)
 
 
-def save_head(head: ElevationHead, path: str | Path, encoder_fingerprint: str, info: dict) -> Path:
-    """``path``.safetensors (float16) + ``path``.json (config, encoder fingerprint, ``info``)."""
+class ElevationEnsemble(nn.Module):
+    """Several :class:`ElevationHead` read as one: the mean of their predicted distributions.
+
+    Each member is read as it is trained to be (the view, or the view and its mirror when
+    ``mirror_average``); the members must share the bins and the way they are read, so that
+    ``config`` (the first member's) describes all of them. The ensemble's standard deviation
+    is that of the averaged distribution: it widens where the members disagree.
+    """
+
+    def __init__(self, members: list[ElevationHead]) -> None:
+        super().__init__()
+        if not members:
+            raise ValueError("an elevation ensemble needs at least one member head")
+        first = members[0].config
+        for i, m in enumerate(members[1:], 1):
+            c = m.config
+            if (c.bins, c.max_deg, c.mirror_average) != (first.bins, first.max_deg, first.mirror_average):
+                raise ValueError(f"ensemble member {i}: bins {c.bins}, max_deg {c.max_deg}, mirror_average "
+                                 f"{c.mirror_average}; member 0 has {first.bins}, {first.max_deg}, "
+                                 f"{first.mirror_average}: members must share them")
+        self.members = nn.ModuleList(members)
+
+    @property
+    def config(self) -> ElevationConfig:
+        return self.members[0].config
+
+    @torch.no_grad()
+    def probabilities(self, latent: Tensor) -> Tensor:
+        """(B, c, h, w) latents -> (B, bins): the members' distributions of ONE view, averaged."""
+        return torch.stack([m.probabilities(latent) for m in self.members]).mean(0)
+
+    @torch.no_grad()
+    def estimate(self, latent: Tensor, mirror_latent: Tensor | None = None) -> ElevationEstimate:
+        """As :meth:`ElevationHead.estimate`, each member's distribution averaged."""
+        probs = [m.estimate(latent, mirror_latent).prob for m in self.members]
+        return self.estimate_from_prob(torch.stack(probs).mean(0))
+
+    def estimate_from_prob(self, prob: Tensor) -> ElevationEstimate:
+        return self.members[0].estimate_from_prob(prob)
+
+
+def save_head(head: ElevationHead | ElevationEnsemble, path: str | Path, encoder_fingerprint: str,
+              info: dict) -> Path:
+    """``path``.safetensors (float16) + ``path``.json (config, encoder fingerprint, ``info``);
+    an ensemble's JSON also lists its members' configs (``members``)."""
     from safetensors.torch import save_file
 
     from nope_pl.atomic import atomic_path, atomic_write_json
@@ -203,14 +250,18 @@ def save_head(head: ElevationHead, path: str | Path, encoder_fingerprint: str, i
     weights = {k: v.detach().to(torch.float16).contiguous() for k, v in head.state_dict().items()}
     with atomic_path(path.with_suffix(".safetensors")) as tmp:
         save_file(weights, str(tmp))
+    members = ({"members": [asdict(m.config) for m in head.members]}
+               if isinstance(head, ElevationEnsemble) else {})
     atomic_write_json(path.with_suffix(".json"), {
-        "config": asdict(head.config), "encoder_fingerprint": encoder_fingerprint, **info,
+        "config": asdict(head.config), **members, "encoder_fingerprint": encoder_fingerprint, **info,
     })
     return path.with_suffix(".safetensors")
 
 
-def load_head(path: str | Path, encoder_fingerprint: str | None = None) -> tuple[ElevationHead, dict]:
-    """The head and its metadata; a clear error if the encoder it was trained on differs."""
+def load_head(path: str | Path, encoder_fingerprint: str | None = None
+              ) -> tuple[ElevationHead | ElevationEnsemble, dict]:
+    """The head (or ensemble) and its metadata; a clear error if the encoder it was trained on
+    differs."""
     from safetensors.torch import load_file
 
     path = resolve_head_path(path)
@@ -223,6 +274,14 @@ def load_head(path: str | Path, encoder_fingerprint: str | None = None) -> tuple
             f"elevation head {path}: trained on encoder {meta.get('encoder_fingerprint')!r}, "
             f"this model's encoder is {encoder_fingerprint!r}"
         )
-    head = ElevationHead(ElevationConfig(**meta["config"]))
-    head.load_state_dict({k: v.float() for k, v in load_file(str(weights)).items()})
+    if "members" in meta:
+        head = ElevationEnsemble([ElevationHead(ElevationConfig(**c)) for c in meta["members"]])
+    else:
+        head = ElevationHead(ElevationConfig(**meta["config"]))
+    state = {k: v.float() for k, v in load_file(str(weights)).items()}
+    try:
+        head.load_state_dict(state)
+    except RuntimeError as e:
+        raise CheckpointError(f"elevation head {weights}: its weights do not fit the architecture "
+                              f"{meta_path.name} describes: {e}") from e
     return head.eval(), meta

@@ -15,13 +15,17 @@ import json
 import math
 import random
 import subprocess
+from dataclasses import dataclass
 from pathlib import Path
+
+import torch
 
 from nope_pl.atomic import atomic_write_text
 from nope_pl.lit.resume import read_metrics_history
 from nope_pl.render import TRAIN_CATEGORIES, UNSEEN_CATEGORIES
 
-__all__ = ["category_folds", "fit_fold", "last_val", "recorded_folds"]
+__all__ = ["ElevationViews", "category_folds", "elevation_readings", "elevation_views", "fit_fold",
+           "last_val", "recorded_folds"]
 
 
 def category_folds(n: int, categories: str = "protocol", seed: int | None = None) -> list[list[str]]:
@@ -111,3 +115,72 @@ def recorded_folds(path: Path, configs: list[str], folds: list[list[str]]) -> di
                              f"study's fold {k} holds out {folds[k] if k < len(folds) else 'nothing'} "
                              "(other --folds or --fold-seed?)")
     return rows
+
+
+@dataclass
+class ElevationViews:
+    """Every view of a split's objects, once: its latent, its flipped view's latent, the truth."""
+
+    latents: torch.Tensor  # (N, c, h, w)
+    mirror_latents: torch.Tensor  # (N, c, h, w) the views flipped left-right, encoded
+    elevation_deg: torch.Tensor  # (N,) the cameras' true elevation
+
+
+def elevation_views(data: dict, root: Path, held_out: list[str], split: str) -> ElevationViews:
+    """The views an elevation head is read on in a fold: ``split`` is ``held_out`` (the fold's
+    held-out categories, from the training render) or an evaluation split (``novel_instances``).
+    ``data`` is the fold run's ``data.init_args`` (its render root and image size)."""
+    from nope_pl.data.datamodule import HELD_OUT, PairDataModule
+    from nope_pl.data.dataset import VIEWS_PER_KIND, load_rgba, rgba_to_tensors, view_image_path
+    from nope_pl.lit.elevation import elevation_deg
+    from nope_pl.models.encoder import FrozenEncoder
+
+    size = data.get("image_size", 64)
+    dm = PairDataModule(root=str(root / data["root"]), image_size=size, serve_images=False,
+                        eval_splits=[] if split == HELD_OUT else [split], hold_out_categories=held_out)
+    dm.setup("validate")
+    encoder = FrozenEncoder("embedded")
+    dm.attach_latents(encoder)
+    objects = dm.eval_dataset(split).objects
+    name = dm.train_split if split == HELD_OUT else split
+    index = dm.splits[name]
+    images = torch.stack([
+        rgba_to_tensors(load_rgba(view_image_path(index.root, index.records[int(o)].idx, v), size))[0]
+        for o in objects for v in range(2 * VIEWS_PER_KIND)])
+    with torch.no_grad():
+        mirror = torch.cat([encoder.encode(c.flip(-1)) for c in images.split(256)])
+    return ElevationViews(
+        latents=dm.latents[name][objects].flatten(0, 1).float(),
+        mirror_latents=mirror.float(),
+        elevation_deg=elevation_deg(index.T_cam_obj[objects][:, :, :3, :3].reshape(-1, 3, 3).float()),
+    )
+
+
+def elevation_readings(head, views: ElevationViews) -> dict[str, float]:
+    """How an elevation head (or ensemble) reads ``views``: its error read from the view alone,
+    from the flipped view, and from both averaged (how a ``mirror_average`` head is read), and
+    how far its stated uncertainty is from that error: the RMS of error / std of the view
+    reading, and the share of views whose true elevation lies inside the span of ``pose``'s
+    three marginal hypotheses (mean -/+ sqrt(3) std)."""
+    with torch.no_grad():
+        head = head.eval()
+        est = head.estimate_from_prob(head.probabilities(views.latents))
+        est_mirror = head.estimate_from_prob(head.probabilities(views.mirror_latents))
+        est_both = head.estimate_from_prob((head.probabilities(views.latents)
+                                            + head.probabilities(views.mirror_latents)) / 2)
+    truth = views.elevation_deg
+    err = est.elevation_deg - truth
+    z = err / est.std_deg.clamp_min(1e-3)
+    err_both = est_both.elevation_deg - truth
+    z_both = err_both / est_both.std_deg.clamp_min(1e-3)
+    return {
+        "mean_std_deg": round(float(est.std_deg.mean()), 2),
+        "rms_error_over_std": round(float(z.pow(2).mean().sqrt()), 2),
+        "inside_hypotheses_pct": round(float(100 * (z.abs() <= 3 ** 0.5).float().mean()), 1),
+        "mae_deg": round(float(err.abs().mean()), 2),
+        "within10_pct": round(float(100 * (err.abs() <= 10).float().mean()), 1),
+        "mae_flipped_deg": round(float((est_mirror.elevation_deg - truth).abs().mean()), 2),
+        "mae_mirror_average_deg": round(float(err_both.abs().mean()), 2),
+        "mirror_average_rms_error_over_std": round(float(z_both.pow(2).mean().sqrt()), 2),
+        "mirror_average_inside_hypotheses_pct": round(float(100 * (z_both.abs() <= 3 ** 0.5).float().mean()), 1),
+    }

@@ -26,7 +26,7 @@ import sys
 from pathlib import Path
 
 from nope_pl.sweeps.category_cv import category_folds as folds
-from nope_pl.sweeps.category_cv import fit_fold, last_val
+from nope_pl.sweeps.category_cv import elevation_readings, elevation_views, fit_fold, last_val
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -48,51 +48,23 @@ def run_fold(name: str, configs: list[str], k: int, held_out: list[str], py: str
 
 
 def calibration(run: Path, held_out: list[str]) -> dict[str, float]:
-    """How far the fold head's stated uncertainty is from its error on the held-out categories:
-    the RMS of error / std, and the share of views whose true elevation lies inside the span
-    of ``pose``'s three marginal hypotheses (mean -/+ sqrt(3) std)."""
-    import torch
+    """How the fold head reads the held-out categories' views (:func:`elevation_readings`)."""
     import yaml
 
-    from nope_pl.data.datamodule import HELD_OUT, PairDataModule
-    from nope_pl.data.dataset import VIEWS_PER_KIND, load_rgba, rgba_to_tensors, view_image_path
-    from nope_pl.lit.elevation import elevation_deg
+    from nope_pl.data.datamodule import HELD_OUT
     from nope_pl.models.elevation import load_head
     from nope_pl.models.encoder import FrozenEncoder
 
     data = yaml.safe_load((run / "config.yaml").read_text())["data"]["init_args"]
-    dm = PairDataModule(root=str(ROOT / data["root"]), image_size=data.get("image_size", 64),
-                        serve_images=False, eval_splits=[], hold_out_categories=held_out)
-    dm.setup("validate")
-    encoder = FrozenEncoder("embedded")
-    dm.attach_latents(encoder)
-    dataset = dm.eval_dataset(HELD_OUT)
-    objects = dataset.objects
-    latents = dm.latents[dm.train_split][objects].flatten(0, 1).float()  # every view once
-    truth = elevation_deg(dm.splits[dm.train_split].T_cam_obj[objects][:, :, :3, :3]
-                          .reshape(-1, 3, 3).float())
-    head, _ = load_head(run / "elevation_head", encoder.fingerprint)
-    with torch.no_grad():
-        est = head.eval().estimate_from_prob(head.probabilities(latents))
-        # the same views flipped left-right (an exact view of the mirrored object, at the same
-        # elevation): the estimate averaged over both, a candidate test-time rule
-        split = dm.splits[dm.train_split]
-        images = torch.stack([
-            rgba_to_tensors(load_rgba(view_image_path(split.root, split.records[int(o)].idx, v),
-                                      data.get("image_size", 64)))[0]
-            for o in objects for v in range(2 * VIEWS_PER_KIND)])
-        mirror = torch.cat([encoder.encode(c.flip(-1)) for c in images.split(256)])
-        est_mirror = head.estimate_from_prob(head.probabilities(mirror))
-        est_both = head.estimate(latents, mirror)
-    err = est.elevation_deg - truth
-    z = err / est.std_deg.clamp_min(1e-3)
+    head, _ = load_head(run / "elevation_head", FrozenEncoder("embedded").fingerprint)
+    r = elevation_readings(head, elevation_views(data, ROOT, held_out, HELD_OUT))
     return {
-        "held_out_mean_std_deg": round(float(est.std_deg.mean()), 2),
-        "held_out_rms_error_over_std": round(float(z.pow(2).mean().sqrt()), 2),
-        "held_out_inside_hypotheses_pct": round(float(100 * (z.abs() <= 3 ** 0.5).float().mean()), 1),
-        "held_out_mae_recomputed_deg": round(float(err.abs().mean()), 2),
-        "held_out_mae_flipped_deg": round(float((est_mirror.elevation_deg - truth).abs().mean()), 2),
-        "held_out_mae_mirror_average_deg": round(float((est_both.elevation_deg - truth).abs().mean()), 2),
+        "held_out_mean_std_deg": r["mean_std_deg"],
+        "held_out_rms_error_over_std": r["rms_error_over_std"],
+        "held_out_inside_hypotheses_pct": r["inside_hypotheses_pct"],
+        "held_out_mae_recomputed_deg": r["mae_deg"],
+        "held_out_mae_flipped_deg": r["mae_flipped_deg"],
+        "held_out_mae_mirror_average_deg": r["mae_mirror_average_deg"],
     }
 
 
