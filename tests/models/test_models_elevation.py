@@ -12,6 +12,7 @@ from nope_pl.errors import CheckpointError
 from nope_pl.inference.nope import NOTHING_KNOWN_SETTING
 from nope_pl.models.elevation import (
     ElevationConfig,
+    ElevationEnsemble,
     ElevationHead,
     load_head,
     resolve_head_path,
@@ -56,6 +57,43 @@ def test_a_mirror_head_averages_the_view_and_its_flip_and_needs_the_flip(tmp_pat
     old = load_head(tmp_path / "old")[0]
     assert old.config.mirror_average is False
     torch.testing.assert_close(old.estimate(view).prob, old.probabilities(view))
+
+
+def test_an_ensemble_reads_the_mean_of_its_members_distributions(tmp_path):
+    torch.manual_seed(0)
+    members = [ElevationHead(ElevationConfig(mirror_average=True)) for _ in range(3)]
+    ensemble = ElevationEnsemble(members)
+    view, flipped = torch.randn(4, 4, 16, 16), torch.randn(4, 4, 16, 16)
+    with torch.no_grad():  # each member read as trained (view and flip), then the three averaged
+        prob = sum((torch.softmax(m(view), -1) + torch.softmax(m(flipped), -1)) / 2 for m in members) / 3
+    est = ensemble.estimate(view, flipped)
+    torch.testing.assert_close(est.prob, prob)
+    torch.testing.assert_close(est.elevation_deg, (prob * members[0].centres_deg).sum(-1))
+    with pytest.raises(ValueError, match="read with the mirror average"):
+        ensemble.estimate(view)
+    # disagreeing members: the ensemble's spread covers both, wider than either's
+    a, b = ElevationHead(), ElevationHead()
+    with torch.no_grad():
+        for p in [*a.parameters(), *b.parameters()]:
+            p.zero_()
+        a.classifier.bias[2], b.classifier.bias[12] = 50.0, 50.0  # 12.5 and 62.5 degrees
+    both = ElevationEnsemble([a, b]).estimate(torch.zeros(1, 4, 16, 16))
+    assert float(both.elevation_deg) == pytest.approx(37.5) and float(both.std_deg) == pytest.approx(25.0)
+    # one file like a single head, loaded back as an ensemble
+    save_head(ensemble, tmp_path / "ens", "enc", {"members_from": ["x", "y", "z"]})
+    loaded, meta = load_head(tmp_path / "ens", "enc")
+    assert isinstance(loaded, ElevationEnsemble) and len(meta["members"]) == 3
+    torch.testing.assert_close(loaded.estimate(view, flipped).elevation_deg, est.elevation_deg,
+                               atol=0.05, rtol=0)
+    with pytest.raises(ValueError, match="member 1: bins 9"):
+        ElevationEnsemble([ElevationHead(), ElevationHead(ElevationConfig(bins=9))])
+    with pytest.raises(ValueError, match="at least one member"):
+        ElevationEnsemble([])
+    # weights that do not fit the architecture the JSON describes: a clear error naming the file
+    meta["members"] = meta["members"][:2]
+    (tmp_path / "ens.json").write_text(json.dumps(meta))
+    with pytest.raises(CheckpointError, match="ens.safetensors: its weights do not fit"):
+        load_head(tmp_path / "ens")
 
 
 def test_files_round_trip_in_float16_and_check_the_encoder(tmp_path):
