@@ -109,3 +109,24 @@ def test_recorded_folds_are_reused_only_for_the_same_study(tmp_path):
     path.write_text("{not json")
     with pytest.raises(ValueError, match="not a cross-validation record"):
         recorded_folds(path, ["a.yaml"], folds)
+
+
+def test_elevation_readings_score_a_head_against_the_true_elevations():
+    import torch
+
+    from nope_pl.models.elevation import ElevationConfig, ElevationHead
+    from nope_pl.sweeps.category_cv import ElevationViews, elevation_readings
+
+    head = ElevationHead(ElevationConfig(bins=18))
+    with torch.no_grad():  # half its mass on 40-45 degrees, half on 50-55, whatever the view
+        for p in head.parameters():
+            p.zero_()
+        head.classifier.bias[8] = head.classifier.bias[10] = 50.0
+    truth = torch.tensor([47.5, 47.5, 57.5, 17.5])
+    views = ElevationViews(torch.zeros(4, 4, 16, 16), torch.zeros(4, 4, 16, 16), truth)
+    r = elevation_readings(head, views)
+    # mean 47.5, std 5: errors 0, 0, 10, 30 -> MAE 10, z 0, 0, 2, 6
+    assert r["mae_deg"] == r["mae_flipped_deg"] == r["mae_mirror_average_deg"] == 10.0
+    assert r["within10_pct"] == 75.0 and r["mean_std_deg"] == 5.0
+    assert r["inside_hypotheses_pct"] == 50.0  # |z| <= sqrt(3) for the first two only
+    assert r["rms_error_over_std"] == pytest.approx((40 / 4) ** 0.5, abs=0.01)
