@@ -6,7 +6,4 @@
 #   nohup bash scripts/scaling/cv_bilateral.sh > runs/unet_cv/bilateral.log 2>&1 &
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-source scripts/scaling/rows.sh
-# the two extra shape families, once (a complete render is a no-op; an interrupted one resumes)
-render_family composite bilateral
 exec bash scripts/scaling/cv_candidate.sh objects500+composites+bilateral configs/scaling/bilateral.yaml objects500+composites

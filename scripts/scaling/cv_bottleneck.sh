@@ -5,6 +5,4 @@
 #   nohup bash scripts/scaling/cv_bottleneck.sh > runs/unet_cv/bottleneck.log 2>&1 &
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-source scripts/scaling/rows.sh
-render_family composite   # a complete render is a no-op; an interrupted one resumes
 exec bash scripts/scaling/cv_candidate.sh objects500+composites+bottleneck128 configs/scaling/bottleneck128.yaml objects500+composites

@@ -5,6 +5,4 @@
 #   nohup bash scripts/scaling/cv_composites.sh > runs/unet_cv/composites.log 2>&1 &
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-source scripts/scaling/rows.sh
-render_family composite  # once; a complete render is a no-op
 exec bash scripts/scaling/cv_candidate.sh objects500+composites configs/scaling/composites.yaml

@@ -5,7 +5,4 @@
 #   nohup bash scripts/scaling/cv_framed.sh > runs/unet_cv/framed.log 2>&1 &
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-source scripts/scaling/rows.sh
-# the two extra shape families, once (a complete render is a no-op; an interrupted one resumes)
-render_family composite framed
 exec bash scripts/scaling/cv_candidate.sh objects500+composites+framed configs/scaling/framed.yaml objects500+composites

@@ -5,6 +5,4 @@
 #   nohup bash scripts/scaling/cv_framed_bilateral.sh > runs/unet_cv/framed_bilateral.log 2>&1 &
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-source scripts/scaling/rows.sh
-render_family composite framed bilateral   # a complete render is a no-op
 exec bash scripts/scaling/cv_candidate.sh objects500+composites+framed_bilateral configs/scaling/framed_bilateral.yaml objects500+composites

@@ -6,6 +6,10 @@
 #                             --source composite|framed|bilateral`) in data/<FAMILY>_train, the
 #                             folder the overlays name; a complete render is a no-op, an
 #                             interrupted one resumes
+#   render_extra_roots ARGS...  render_family for each family the composed configs (`--config
+#                             FILE` pairs of ARGS, the last extra_train_roots wins, as in fit)
+#                             name as data/<FAMILY>_train; other roots are left to fit, which
+#                             names any that is missing
 row_configs() {
   ROW_CONFIGS=(--config configs/quickstart.yaml)
   [ "$1" = quickstart ] && return 0
@@ -23,4 +27,24 @@ render_family() {
     "${PY:-.venv/bin/python}" -m nope_pl render --source "$family" --out "data/${family}_train" \
       --train 2000 --splits train --train-categories all --image-size 64
   done
+}
+
+render_extra_roots() {
+  local families
+  families=$("${PY:-.venv/bin/python}" - "$@" <<'PYEOF'
+import sys
+import yaml
+args, roots = sys.argv[1:], []
+for flag, path in zip(args, args[1:]):
+    if flag == "--config":
+        data = ((yaml.safe_load(open(path)) or {}).get("data") or {}).get("init_args") or {}
+        roots = data.get("extra_train_roots", roots)
+for root in roots:
+    name = root.rstrip("/").split("/")[-1]
+    family = name[: -len("_train")]
+    if root == f"data/{name}" and name.endswith("_train") and family in ("composite", "framed", "bilateral"):
+        print(family)
+PYEOF
+  ) || return 2
+  [ -z "$families" ] || render_family $families
 }

@@ -14,6 +14,7 @@ PY="${PY:-.venv/bin/python}"
 source scripts/scaling/rows.sh
 row_configs "$NAME"
 CONFIGS=("${ROW_CONFIGS[@]}")
+render_extra_roots "${CONFIGS[@]}"  # the extra shape families the row names; a complete render is a no-op
 RUN_DIR=runs/quickstart/nope
 if [ "$NAME" != "quickstart" ]; then
   RUN_DIR="runs/scaling/$NAME/nope"
