@@ -10,7 +10,7 @@ PROTOCOL_CKPT="runs/scaling/$ROW/nope/version_0/checkpoints/last.ckpt"
 GENERAL_CKPT=runs/nope_general/nope/version_0/checkpoints/last.ckpt
 OUT=docs/results/shipped
 mkdir -p "$OUT"
-source scripts/scaling/rows.sh  # row_configs
+source scripts/scaling/rows.sh  # row_configs, render_family
 
 # One `test` of each shipped model with the elevation head it is paired with (pose's default),
 # unless its figures exist: settings_run SUFFIX SETTINGS [more test args]
@@ -31,7 +31,9 @@ settings_run() {
 
 # 1. nope_protocol: 500 objects / category + 2,000 random composites, 6,300 steps (the recipe the
 #    held-out-category cross-validation adopted, fixed before its test figures were known); the
-#    last checkpoint, no selection on the unseen categories. run_row.sh renders the composites first.
+#    last checkpoint, no selection on the unseen categories. The composites first: every model and
+#    head below trains on them, also when a finished step is skipped.
+render_family composite  # a complete render is a no-op
 [ -f "docs/results/scaling/${ROW}_table1.md" ] || bash scripts/scaling/run_row.sh "$ROW"
 if [ ! -f nope_pl/assets/models/nope_protocol/table1.md ]; then
   row_configs "$ROW"  # the row's configs, as run_row.sh composes them
