@@ -24,6 +24,7 @@ VARIANTS = {
     "base width 48": {"base_channels": 48},
     "2 ResBlocks per level": {"num_res_blocks": 2},
     "bottleneck 128 (channel_mults [1, 2, 4])": {"channel_mults": [1, 2, 4]},
+    "FiLM instead of cross-attention": {"conditioning": "film"},
 }
 
 
