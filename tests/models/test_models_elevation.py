@@ -255,3 +255,22 @@ def test_log_density_is_a_normal_log_pdf_up_to_a_constant_per_image():
         est.log_density(torch.zeros(3, 5))
     with pytest.raises(ValueError, match="std_scale"):
         est.log_density(grid, 0.0)
+
+
+def test_pose_takes_an_ensemble_file_as_its_head(tiny_ckpt, tiny_dataset, tmp_path):
+    from nope_pl.inference import NopePoseEstimator, read_checkpoint
+
+    encoder = read_checkpoint(tiny_ckpt).build().encoder
+    torch.manual_seed(2)
+    members = [ElevationHead(ElevationConfig(latent_channels=encoder.latent_channels, mirror_average=True))
+               for _ in range(2)]
+    save_head(ElevationEnsemble(members), tmp_path / "ens", encoder.fingerprint, {})
+    est = NopePoseEstimator.from_checkpoint(tiny_ckpt, level=0, elevation_head=str(tmp_path / "ens"))
+    assert isinstance(est.elevation_head, ElevationEnsemble)
+    ref = est.load(tiny_dataset / "unseen" / "images" / "000000" / "000000_ref.png")
+    bank = est.reference_bank(ref)
+    view, flipped = est.encode(ref.image), est.encode(ref.image.flip(-1))
+    expected = est.elevation_head.estimate(view, flipped)  # the loaded members, each view + flip
+    assert bank.ref_elevation["read"] == "view_and_mirror"
+    assert bank.ref_elevation["elevation_deg"] == pytest.approx(float(expected.elevation_deg[0]), abs=0.01)
+    assert bank.ref_elevation["std_deg"] == pytest.approx(float(expected.std_deg[0]), abs=0.01)
