@@ -164,10 +164,10 @@ def elevation_readings(head, views: ElevationViews) -> dict[str, float]:
     three marginal hypotheses (mean -/+ sqrt(3) std)."""
     with torch.no_grad():
         head = head.eval()
-        est = head.estimate_from_prob(head.probabilities(views.latents))
-        est_mirror = head.estimate_from_prob(head.probabilities(views.mirror_latents))
-        est_both = head.estimate_from_prob((head.probabilities(views.latents)
-                                            + head.probabilities(views.mirror_latents)) / 2)
+        prob, prob_mirror = head.probabilities(views.latents), head.probabilities(views.mirror_latents)
+        est = head.estimate_from_prob(prob)
+        est_mirror = head.estimate_from_prob(prob_mirror)
+        est_both = head.estimate_from_prob((prob + prob_mirror) / 2)
     truth = views.elevation_deg
     err = est.elevation_deg - truth
     z = err / est.std_deg.clamp_min(1e-3)
