@@ -25,7 +25,7 @@ from nope_pl.lit.resume import read_metrics_history
 from nope_pl.render import TRAIN_CATEGORIES, UNSEEN_CATEGORIES
 
 __all__ = ["ElevationViews", "category_folds", "elevation_readings", "elevation_views", "fit_fold",
-           "last_val", "recorded_folds"]
+           "fold_run_dir", "fold_version_dir", "last_val", "recorded_folds"]
 
 
 def category_folds(n: int, categories: str = "protocol", seed: int | None = None) -> list[list[str]]:
@@ -52,6 +52,22 @@ def last_val(version_dir: Path) -> dict[str, float]:
     return out
 
 
+def fold_run_dir(root: Path, study: str, name: str, k: int) -> Path:
+    """Where fold ``k`` of recipe ``name`` runs: ``<root>/runs/<study>/<name>/fold<k>``
+    (``study``: ``unet_cv`` for the U-Net, ``elevation_cv`` for the elevation heads)."""
+    return Path(root) / "runs" / study / name / f"fold{k}"
+
+
+def fold_version_dir(root: Path, study: str, name: str, k: int) -> Path:
+    """The fold's run (its checkpoints, ``config.yaml``, ``metrics.csv``), as :func:`fit_fold`
+    logs it."""
+    return _version(fold_run_dir(root, study, name, k))
+
+
+def _version(fold: Path) -> Path:
+    return Path(fold) / "cv" / "version_0"  # the logger of fit_fold's overlay: name cv, version 0
+
+
 def fit_fold(fold_dir: Path, configs: list[str], held_out: list[str], python: str, done: str,
              cwd: Path, extra_init_args: str = "") -> Path:
     """Train one fold (unless ``<version dir>/<done>`` exists) and return its version dir.
@@ -63,7 +79,7 @@ def fit_fold(fold_dir: Path, configs: list[str], held_out: list[str], python: st
     ``fold_dir/fit.log``; a failed run raises ``CalledProcessError`` naming that log.
     """
     fold_dir = Path(fold_dir)
-    version = fold_dir / "cv" / "version_0"
+    version = _version(fold_dir)
     if (version / done).is_file():
         return version
     fold_dir.mkdir(parents=True, exist_ok=True)

@@ -26,16 +26,22 @@ import sys
 from pathlib import Path
 
 from nope_pl.sweeps.category_cv import category_folds as folds
-from nope_pl.sweeps.category_cv import elevation_readings, elevation_views, fit_fold, last_val
+from nope_pl.sweeps.category_cv import (
+    elevation_readings,
+    elevation_views,
+    fit_fold,
+    fold_run_dir,
+    fold_version_dir,
+    last_val,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
 def run_fold(name: str, configs: list[str], k: int, held_out: list[str], py: str) -> dict:
-    fold_dir = ROOT / "runs" / "elevation_cv" / name / f"fold{k}"
-    if not (fold_dir / "cv" / "version_0" / "elevation_head.json").is_file():
+    if not (fold_version_dir(ROOT, "elevation_cv", name, k) / "elevation_head.json").is_file():
         print(f"fold {k}: holding out {', '.join(held_out)}", flush=True)
-    version = fit_fold(fold_dir, configs, held_out, py, done="elevation_head.json", cwd=ROOT)
+    version = fit_fold(fold_run_dir(ROOT, "elevation_cv", name, k), configs, held_out, py, done="elevation_head.json", cwd=ROOT)
     val = last_val(version)
     return {
         "fold": k,

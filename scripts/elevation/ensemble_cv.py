@@ -24,14 +24,19 @@ import yaml
 from nope_pl.data.datamodule import HELD_OUT
 from nope_pl.models.elevation import ElevationEnsemble, load_head
 from nope_pl.models.encoder import FrozenEncoder
-from nope_pl.sweeps.category_cv import category_folds, elevation_readings, elevation_views
+from nope_pl.sweeps.category_cv import (
+    category_folds,
+    elevation_readings,
+    elevation_views,
+    fold_version_dir,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 NOVEL = "novel_instances"
 
 
 def fold_run(member: str, k: int) -> Path:
-    run = ROOT / "runs" / "elevation_cv" / member / f"fold{k}" / "cv" / "version_0"
+    run = fold_version_dir(ROOT, "elevation_cv", member, k)
     if not (run / "elevation_head.json").is_file():
         raise SystemExit(f"{run / 'elevation_head.json'}: missing; cross-validate the recipe "
                          f"{member!r} first (scripts/elevation/category_cv.py {member} ...)")

@@ -31,7 +31,14 @@ import sys
 from pathlib import Path
 
 from nope_pl.atomic import atomic_write_text
-from nope_pl.sweeps.category_cv import category_folds, fit_fold, last_val, recorded_folds
+from nope_pl.sweeps.category_cv import (
+    category_folds,
+    fit_fold,
+    fold_run_dir,
+    fold_version_dir,
+    last_val,
+    recorded_folds,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 #: what each fold reports: (column title, metrics.csv key)
@@ -45,7 +52,7 @@ COLUMNS = (
 
 
 def run_fold(name: str, configs: list[str], k: int, held_out: list[str], py: str) -> dict:
-    fold_dir = ROOT / "runs" / "unet_cv" / name / f"fold{k}"
+    fold_dir = fold_run_dir(ROOT, "unet_cv", name, k)
     print(f"fold {k}: holding out {', '.join(held_out)} ({fold_dir / 'fit.log'})", flush=True)
     # the best.ckpt monitor follows the held-out split (never the unseen one); the LAST
     # validation is what is read
@@ -106,7 +113,7 @@ def main(argv: list[str] | None = None) -> int:
         raise SystemExit(str(err)) from err
 
     def done(k: int) -> bool:
-        return (ROOT / "runs" / "unet_cv" / a.name / f"fold{k}" / "cv" / "version_0" / "val_summary.md").is_file()
+        return (fold_version_dir(ROOT, "unet_cv", a.name, k) / "val_summary.md").is_file()
 
     # the chosen folds run (finished ones are read from runs/); recorded ones are kept
     for k, cats in enumerate(folds):
