@@ -1,6 +1,7 @@
 """One picture of every U-Net candidate judged by the held-out-category cross-validation.
 
     .venv/bin/python scripts/scaling/plot_cv.py
+    .venv/bin/python scripts/scaling/plot_cv.py --curve objects500+composites+steps2x
 
 Reads every record ``docs/results/unet_cv/<recipe>.json`` (written by
 ``scripts/scaling/category_cv.py``). A candidate's baseline is the recorded recipe whose configs
@@ -8,10 +9,17 @@ are the candidate's without its last overlay (how ``scripts/scaling/cv_candidate
 them). For each candidate: the change of held-out top-1 Acc30 against its baseline on each fold
 (dots) and their mean (bar), beside the adoption rule's +1.0 point. Writes
 ``docs/results/unet_cv/candidates.png`` and prints the numbers it drew.
+
+``--curve CANDIDATE``: the held-out top-1 Acc30 of every validation of the candidate's folds
+and of its baseline's against the step (for a steps factor: where the curve goes), read from the
+folds' ``metrics.csv`` under ``runs/unet_cv/`` and written to ``<candidate>_curve.csv`` (committed:
+``--curve`` redraws from it when ``runs/`` is gone) and ``<candidate>_curve.png``.
 """
 
 from __future__ import annotations
 
+import argparse
+import csv
 import json
 from pathlib import Path
 
@@ -20,7 +28,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-HERE = Path(__file__).resolve().parents[2] / "docs" / "results" / "unet_cv"
+REPO = Path(__file__).resolve().parents[2]
+HERE = REPO / "docs" / "results" / "unet_cv"
 KEY = "val/held_out/mean/top1/acc30"
 RULE = 1.0  # the adoption rule's margin (docs/results.md), points of mean held-out top-1
 
@@ -41,8 +50,63 @@ def candidates(records: dict[str, dict]) -> list[tuple[str, str, dict[int, float
     return out
 
 
-def main() -> int:
+def fold_curves(recipe: str) -> list[tuple[int, int, float]]:
+    """(fold, step, held-out top-1 Acc30) of every validation logged by the recipe's folds."""
+    from nope_pl.sweeps.category_cv import fold_version_dir
+
+    out = []
+    for k in range(4):
+        path = fold_version_dir(REPO, "unet_cv", recipe, k) / "metrics.csv"
+        if not path.is_file():
+            continue
+        with path.open() as f:
+            out += [(k, int(r["step"]) + 1, round(float(r[KEY]), 2)) for r in csv.DictReader(f) if r.get(KEY)]
+    return out
+
+
+def plot_curve(candidate: str, records: dict[str, dict]) -> None:
+    base = next((b for n, b, _ in candidates(records) if n == candidate), None)
+    if base is None:
+        raise SystemExit(f"{candidate}: no record with a recorded baseline in {HERE}")
+    table = HERE / f"{candidate}_curve.csv"
+    rows = [(name, k, step, acc) for name in (base, candidate) for k, step, acc in fold_curves(name)]
+    if rows:  # from the runs; else the committed table
+        with table.open("w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(["recipe", "fold", "step", "held_out_top1_acc30"])
+            w.writerows(rows)
+    elif not table.is_file():
+        raise SystemExit(f"no metrics.csv under runs/unet_cv/ for {candidate} or {base}, and no {table}")
+    with table.open() as f:
+        rows = [(r["recipe"], int(r["fold"]), int(r["step"]), float(r["held_out_top1_acc30"])) for r in csv.DictReader(f)]
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    colours = ["tab:blue", "tab:orange", "tab:green", "tab:red"]
+    for name, style in ((base, "--"), (candidate, "-")):
+        for k in range(4):
+            pts = sorted((s, a) for n, kk, s, a in rows if n == name and kk == k)
+            if pts:
+                ax.plot(*zip(*pts, strict=True), style, marker="o", color=colours[k], ms=4,
+                        label=f"fold {k}, {'baseline' if name == base else 'candidate'}")
+        print(f"{name}: " + "; ".join(f"fold {k} " + ", ".join(f"{s}: {a:.2f}" for n, kk, s, a in sorted(rows)
+                                                                if n == name and kk == k) for k in range(4)))
+    ax.set_xlabel("training step")
+    ax.set_ylabel("held-out categories, top-1 Acc30 (%)")
+    ax.set_title(f"{candidate} (solid) vs {base} (dashed)", fontsize=9)
+    ax.legend(fontsize=6, ncol=2)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(HERE / f"{candidate}_curve.png", dpi=120)
+    print(f"wrote {table} and {HERE / f'{candidate}_curve.png'}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--curve", metavar="CANDIDATE", help="the held-out curve of one candidate against its baseline")
+    a = p.parse_args(argv)
     records = {p.stem: json.loads(p.read_text()) for p in sorted(HERE.glob("*.json"))}
+    if a.curve:
+        plot_curve(a.curve, records)
+        return 0
     rows = candidates(records)
     if not rows:
         raise SystemExit(f"{HERE}: no candidate with a recorded baseline")
