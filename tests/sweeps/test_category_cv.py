@@ -12,7 +12,13 @@ import pytest
 import yaml
 
 from nope_pl.render import TRAIN_CATEGORIES, UNSEEN_CATEGORIES
-from nope_pl.sweeps.category_cv import category_folds, fit_fold, last_val
+from nope_pl.sweeps.category_cv import (
+    category_folds,
+    fit_fold,
+    fold_run_dir,
+    fold_version_dir,
+    last_val,
+)
 
 
 def test_folds_deal_every_training_category_once_and_seeded_folds_differ():
@@ -64,6 +70,9 @@ def test_a_fold_runs_fit_with_its_overlay_then_is_skipped_and_resumes(tmp_path):
     version = fit_fold(fold, ["a.yaml", "b.yaml"], ["chair", "lamp"], py, "done.txt", cwd=tmp_path,
                        extra_init_args="    monitor_split: held_out\n")
     assert version == fold / "cv" / "version_0"
+    # where the studies' readers look for a fold's run is where fit_fold logs it
+    assert fold_run_dir(tmp_path, "unet_cv", "r", 3) == tmp_path / "runs" / "unet_cv" / "r" / "fold3"
+    assert fold_version_dir(tmp_path, "unet_cv", "r", 3) == fold_run_dir(tmp_path, "unet_cv", "r", 3) / "cv" / "version_0"
     (call,) = _calls(tmp_path)
     assert call[:6] == ["-m", "nope_pl", "fit", "--config", "a.yaml", "--config"]
     assert "--ckpt_path" not in call
