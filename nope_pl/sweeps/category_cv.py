@@ -142,10 +142,12 @@ class ElevationViews:
     elevation_deg: torch.Tensor  # (N,) the cameras' true elevation
 
 
-def elevation_views(data: dict, root: Path, held_out: list[str], split: str) -> ElevationViews:
+def elevation_views(data: dict, root: Path, held_out: list[str], split: str,
+                    hold_out_objects: int | None = None) -> ElevationViews:
     """The views an elevation head is read on in a fold: ``split`` is ``held_out`` (the fold's
-    held-out categories, from the training render) or an evaluation split (``novel_instances``).
-    ``data`` is the fold run's ``data.init_args`` (its render root and image size)."""
+    held-out categories, from the training render; ``hold_out_objects`` per category, default
+    the DataModule's) or an evaluation split (``novel_instances``). ``data`` is the fold run's
+    ``data.init_args`` (its render root and image size)."""
     from nope_pl.data.datamodule import HELD_OUT, PairDataModule
     from nope_pl.data.dataset import VIEWS_PER_KIND, load_rgba, rgba_to_tensors, view_image_path
     from nope_pl.lit.elevation import elevation_deg
@@ -153,7 +155,8 @@ def elevation_views(data: dict, root: Path, held_out: list[str], split: str) -> 
 
     size = data.get("image_size", 64)
     dm = PairDataModule(root=str(root / data["root"]), image_size=size, serve_images=False,
-                        eval_splits=[] if split == HELD_OUT else [split], hold_out_categories=held_out)
+                        eval_splits=[] if split == HELD_OUT else [split], hold_out_categories=held_out,
+                        **({} if hold_out_objects is None else {"hold_out_objects": hold_out_objects}))
     dm.setup("validate")
     encoder = FrozenEncoder("embedded")
     dm.attach_latents(encoder)
