@@ -21,12 +21,12 @@ from dataclasses import dataclass
 import torch
 
 from nope_pl.lit.base import PoseModule
+from nope_pl.lit.nope import _ON_ELEVATION  # the settings that stand on a reference elevation
 from nope_pl.metrics import PoseErrorMetric, PoseErrorResult
 from nope_pl.progress import progress_iter
 
 __all__ = ["Reading", "evaluate_readings"]
 
-_ON_ELEVATION = ("reference_frame_hint", "reference_frame_estimated", "reference_frame_marginal")
 _SHORT = {"reference_frame_hint": "hint", "reference_frame_estimated": "estimated",
           "reference_frame_marginal": "marginal"}
 

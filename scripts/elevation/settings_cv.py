@@ -104,7 +104,7 @@ def summary(rows: list[dict], a, n_folds: int) -> tuple[dict, str]:
              f"| reading | {fold_cols} | mean top-1 Acc30 | top-3 | top-5 | top-1 median | flips (%) |",
              "|---|" + "---|" * (len(rows) + 5)]
     for n in names:
-        m = {key: round(sum(r[n][key] for r in rows) / len(rows), 2) for key in keys}
+        m = mean[n]
         lines.append(f"| {n} | " + " | ".join(f"{r[n]['top1_acc30']:.2f}" for r in rows)
                      + f" | **{m['top1_acc30']:.2f}** | {m['top3_acc30']:.2f} | {m['top5_acc30']:.2f}"
                      f" | {m['top1_median']:.2f} | {m['top1_flip150']:.2f} |")

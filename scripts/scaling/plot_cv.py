@@ -36,7 +36,7 @@ RULE = 1.0  # the adoption rule's margin (docs/results.md), points of mean held-
 
 def candidates(records: dict[str, dict]) -> list[tuple[str, str, dict[int, float]]]:
     """(candidate, baseline, {fold: candidate - baseline}) for every record with a recorded
-    baseline, in the order the records were made (by their folds' held-out categories, then name)."""
+    baseline, in the order of ``records`` (the records' file names, sorted)."""
     by_configs = {tuple(r["configs"]): name for name, r in records.items()}
     out = []
     for name, r in records.items():
