@@ -260,6 +260,22 @@ class PairDataModule(pl.LightningDataModule):
                     if c in self.hold_out_categories]
         return self.splits[split].category_names
 
+    def category_lookup(self, split: str) -> torch.Tensor:
+        """(C,) position in :meth:`split_categories` of each of :attr:`category_names` (the
+        batches' ``category_idx``), -1 for a category the split does not count."""
+        categories = self.split_categories(split)
+        return torch.tensor([categories.index(c) if c in categories else -1
+                             for c in self.category_names], dtype=torch.long)
+
+    def eval_dataloader(self, split: str) -> DataLoader:
+        """The val/test loader of one of :attr:`eval_splits` (each rank its contiguous share)."""
+        if split not in self.eval_splits:
+            raise ValueError(f"split {split!r} is not one of eval_splits {self.eval_splits}")
+        dataset = self.eval_dataset(split)
+        return DataLoader(dataset, batch_size=self.eval_batch_size,
+                          sampler=ContiguousDistributedSampler(dataset),
+                          num_workers=self.num_workers, collate_fn=collate_pairs)
+
     def attach_latents(
         self, encoder: ImageEncoder, device: torch.device | str = "cpu", batch_size: int = 64,
         mirrored: bool = False,
@@ -348,19 +364,7 @@ class PairDataModule(pl.LightningDataModule):
         return int(trainer.fit_loop.epoch_loop.batch_progress.current.processed)
 
     def _eval_loaders(self) -> list[DataLoader]:
-        loaders = []
-        for name in self.eval_splits:
-            dataset = self.eval_dataset(name)
-            loaders.append(
-                DataLoader(
-                    dataset,
-                    batch_size=self.eval_batch_size,
-                    sampler=ContiguousDistributedSampler(dataset),
-                    num_workers=self.num_workers,
-                    collate_fn=collate_pairs,
-                )
-            )
-        return loaders
+        return [self.eval_dataloader(name) for name in self.eval_splits]
 
     val_dataloader = _eval_loaders
     test_dataloader = _eval_loaders

@@ -37,13 +37,12 @@ def evaluate_query_variants(
 ) -> dict[object, PoseErrorResult]:
     """Top-1 errors of ``model`` on ``split`` for every variant (keyed as ``variants``)."""
     model = model.to(device).eval()
-    categories = datamodule.split_categories(split)
-    metrics = {key: PoseErrorMetric(categories, topk=(1,), thresholds_deg=(15.0, 30.0))
+    metrics = {key: PoseErrorMetric(datamodule.split_categories(split), topk=(1,),
+                                    thresholds_deg=(15.0, 30.0))
                for key in variants}
-    lookup = torch.tensor([categories.index(c) if c in categories else -1
-                           for c in datamodule.category_names])
+    lookup = datamodule.category_lookup(split)
     setting = model.eval_settings("test")[0]
-    loader = datamodule.test_dataloader()[datamodule.eval_splits.index(split)]
+    loader = datamodule.eval_dataloader(split)
     for batch in progress_iter(loader, desc=f"{desc} {type(model).__name__}", unit="batch"):
         batch = batch.to(device)
         if batch.query_image is None:

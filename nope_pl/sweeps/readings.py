@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import torch
 
+from nope_pl.data.datamodule import PairDataModule
 from nope_pl.lit.base import PoseModule
 from nope_pl.lit.nope import _ON_ELEVATION  # the settings that stand on a reference elevation
 from nope_pl.metrics import PoseErrorMetric, PoseErrorResult
@@ -56,9 +57,8 @@ class Reading:
 @torch.inference_mode()
 def evaluate_readings(
     model,
-    loader,
-    categories: Sequence[str],
-    category_lookup: torch.Tensor,
+    datamodule: PairDataModule,
+    split: str,
     readings: Sequence[Reading],
     baselines: Mapping[str, PoseModule] | None = None,
     topk: tuple[int, ...] = (1, 3, 5),
@@ -66,10 +66,9 @@ def evaluate_readings(
     desc: str = "readings",
 ) -> dict[str, PoseErrorResult]:
     """Errors of every reading of ``model`` (a :class:`~nope_pl.lit.nope.NopeModule` with an
-    elevation head) and of every baseline on the pairs of ``loader``, keyed by name.
-
-    ``category_lookup`` maps the batches' ``category_idx`` to positions in ``categories``
-    (-1: not counted). The model's query-elevation options are restored afterwards.
+    elevation head) and of every baseline on the pairs of ``split`` of ``datamodule`` (set up,
+    latents attached), keyed by name. The model's query-elevation options are restored
+    afterwards.
     """
     names = [r.name for r in readings]
     if len(set(names)) != len(names):
@@ -80,7 +79,10 @@ def evaluate_readings(
     if model.elevation_head is None:
         raise ValueError("evaluate_readings: the model has no elevation_head")
     model = model.to(device).eval()
-    metrics = {name: PoseErrorMetric(list(categories), topk=topk, thresholds_deg=(15.0, 30.0))
+    categories = datamodule.split_categories(split)
+    category_lookup = datamodule.category_lookup(split)
+    loader = datamodule.eval_dataloader(split)
+    metrics = {name: PoseErrorMetric(categories, topk=topk, thresholds_deg=(15.0, 30.0))
                for name in [*names, *baselines]}
     # grouped by setting: a setting's banks are predicted once per batch, then re-scored
     ordered = sorted(readings, key=lambda r: _ON_ELEVATION.index(r.setting))

@@ -24,7 +24,6 @@ import argparse
 import json
 from pathlib import Path
 
-import torch
 import yaml
 
 from nope_pl.atomic import atomic_write_text
@@ -68,13 +67,10 @@ def evaluate_fold(k: int, held_out: list[str], a) -> dict:
     # cached latents; the flipped views a mirror-read head needs are encoded from the served
     # pixels of the held-out objects only (not the whole training render)
     dm.attach_latents(model.encoder)
-    categories = dm.split_categories(HELD_OUT)
-    lookup = torch.tensor([categories.index(c) if c in categories else -1 for c in dm.category_names])
-    loader = dm.test_dataloader()[dm.eval_splits.index(HELD_OUT)]
     baselines = {"identity": PriorBaselineModule("identity"),
                  "random template": PriorBaselineModule("random_template")}
     print(f"fold {k}: {', '.join(held_out)} ({len(dm.eval_dataset(HELD_OUT))} pairs)", flush=True)
-    results = evaluate_readings(model, loader, categories, lookup, readings(a.query_std_scale),
+    results = evaluate_readings(model, dm, HELD_OUT, readings(a.query_std_scale),
                                 baselines, desc=f"fold {k}")
     row = {"fold": k, "held_out_categories": held_out, "pairs": len(dm.eval_dataset(HELD_OUT))}
     for name, res in results.items():

@@ -52,16 +52,12 @@ def candidates(records: dict[str, dict]) -> list[tuple[str, str, dict[int, float
 
 def fold_curves(recipe: str) -> list[tuple[int, int, float]]:
     """(fold, step, held-out top-1 Acc30) of every validation logged by the recipe's folds."""
+    from nope_pl.lit.resume import read_metrics_history
     from nope_pl.sweeps.category_cv import fold_version_dir
 
-    out = []
-    for k in range(4):
-        path = fold_version_dir(REPO, "unet_cv", recipe, k) / "metrics.csv"
-        if not path.is_file():
-            continue
-        with path.open() as f:
-            out += [(k, int(r["step"]) + 1, round(float(r[KEY]), 2)) for r in csv.DictReader(f) if r.get(KEY)]
-    return out
+    return [(k, row["step"] + 1, round(row[KEY], 2)) for k in range(4)
+            for row in read_metrics_history(fold_version_dir(REPO, "unet_cv", recipe, k), 1 << 62)
+            if KEY in row]
 
 
 def plot_curve(candidate: str, records: dict[str, dict]) -> None:

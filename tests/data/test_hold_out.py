@@ -38,6 +38,12 @@ def test_held_out_categories_leave_training_and_are_evaluated(three_categories):
     assert dm.split_categories(HELD_OUT) == ["chair"]
     batch = dm.eval_dataset(HELD_OUT)[0]
     assert dm.category_names[int(batch.category_idx)] == "chair"
+    # a batch's category_idx (over every category) -> its place in the split's list, -1 outside
+    lookup = dm.category_lookup(HELD_OUT).tolist()
+    assert lookup == [0 if c == "chair" else -1 for c in dm.category_names]
+    assert len(dm.eval_dataloader(HELD_OUT).dataset) == len(dm.eval_dataset(HELD_OUT))
+    with pytest.raises(ValueError, match="'train' is not one of eval_splits"):
+        dm.eval_dataloader("train")
 
 
 def test_hold_out_objects_caps_each_category(three_categories):

@@ -43,11 +43,11 @@ def test_each_reading_matches_a_model_built_with_its_options(fake_dataset, tmp_p
     dm.attach_latents(model.encoder)  # the mirror-read head's flipped views: encoded from pixels
     categories = dm.split_categories("unseen")
     lookup = torch.tensor([categories.index(c) if c in categories else -1 for c in dm.category_names])
-    loader = dm.test_dataloader()[0]
+    loader = dm.test_dataloader()[0]  # the reference loops below read the pairs as Lightning does
     readings = [Reading("reference_frame_hint"), Reading("reference_frame_hint", 2.0),
                 Reading("reference_frame_marginal"), Reading("reference_frame_marginal", 1.0)]
     identity = PriorBaselineModule("identity")
-    got = evaluate_readings(model, loader, categories, lookup, readings, {"identity": identity},
+    got = evaluate_readings(model, dm, "unseen", readings, {"identity": identity},
                             topk=(1, 3))
     assert set(got) == {"hint", "hint+query x2", "marginal", "marginal+query", "identity"}
     assert model.query_elevation_prior is False and model.query_elevation_std_scale == 1.0  # restored
@@ -78,7 +78,7 @@ def test_readings_need_distinct_names_and_a_head(fake_dataset, tmp_path):
     ae = write_tiny_autoencoder(tmp_path / "ae")
     model = NopeModule(unet=tiny_unet_config(), encoder=str(ae), test_template_level=0)
     with pytest.raises(ValueError, match="no elevation_head"):
-        evaluate_readings(model, [], ["a"], torch.tensor([0]), [Reading("reference_frame_hint")])
+        evaluate_readings(model, None, "unseen", [Reading("reference_frame_hint")])
     with pytest.raises(ValueError, match="each must be different"):
-        evaluate_readings(model, [], ["a"], torch.tensor([0]),
+        evaluate_readings(model, None, "unseen",
                           [Reading("reference_frame_hint"), Reading("reference_frame_hint")])
