@@ -5,12 +5,51 @@
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 PY="${PY:-.venv/bin/python}"
-ROW=objects500+composites+steps2.6x
+ROW=objects500+composites+steps5.2x
 PROTOCOL_CKPT="runs/scaling/$ROW/nope/version_0/checkpoints/last.ckpt"
 GENERAL_CKPT=runs/nope_general/nope/version_0/checkpoints/last.ckpt
 OUT=docs/results/shipped
 mkdir -p "$OUT"
 source scripts/scaling/rows.sh  # row_configs, render_family
+
+# 0. A new recipe for nope_protocol supersedes both shipped models (nope_general is fine-tuned
+#    from it) and every figure measured with them: those figures move to
+#    $OUT/weights_<day the old weights were committed>/ (kept, the docs quote them), with the old
+#    models' Table 1 and metadata; the old nope_general run moves aside; the steps below then
+#    rebuild. Safe to interrupt and re-run: nothing archived is overwritten.
+SHIPPED=nope_pl/assets/models
+SHIPPED_ROW=$("$PY" -c 'import json, sys; print(json.load(open(sys.argv[1]))["recipe"]["command"].split()[-1])' \
+  "$SHIPPED/nope_protocol/model.json" 2>/dev/null || true)
+if [ -n "$SHIPPED_ROW" ] && [ "$SHIPPED_ROW" != "$ROW" ]; then
+  DAY=$(git log -1 --format=%cs -- "$SHIPPED/nope_protocol/weights.safetensors" 2>/dev/null || true)
+  ARCHIVE="$OUT/weights_${DAY:-$SHIPPED_ROW}"
+  echo "nope_protocol's recipe changed ($SHIPPED_ROW -> $ROW): archiving the old figures in $ARCHIVE"
+  mkdir -p "$ARCHIVE"
+  shopt -s nullglob
+  for f in "$OUT"/*; do
+    case "$(basename "$f")" in weights_*) continue ;; esac
+    [ -e "$ARCHIVE/$(basename "$f")" ] || mv "$f" "$ARCHIVE/"
+  done
+  shopt -u nullglob
+  for name in nope_protocol nope_general; do
+    [ -f "$ARCHIVE/${name}_model.json" ] || cp "$SHIPPED/$name/model.json" "$ARCHIVE/${name}_model.json"
+    if [ -f "$SHIPPED/$name/table1.md" ]; then
+      [ -f "$ARCHIVE/${name}_table1.md" ] || cp "$SHIPPED/$name/table1.md" "$ARCHIVE/${name}_table1.md"
+      rm "$SHIPPED/$name/table1.md"  # the steps below ship anew where it is missing
+    fi
+  done
+  [ -f "$ARCHIVE/README.md" ] || cat > "$ARCHIVE/README.md" <<EOF_README
+# Figures of the shipped weights of nope_protocol recipe \`$SHIPPED_ROW\` (committed ${DAY:-?})
+
+Replaced when nope_protocol's recipe became \`$ROW\` (docs/results.md, "Shipped models");
+nope_general was fine-tuned from the old nope_protocol by configs/shipped/nope_general.yaml.
+Every file here was measured with those weights: \`<model>_table1.md\` / \`<model>_model.json\`
+are their Table 1 and metadata, the rest the sweeps and settings the docs quote for them.
+EOF_README
+  if [ -d runs/nope_general ] && [ ! -e "runs/nope_general.$SHIPPED_ROW" ]; then
+    mv runs/nope_general "runs/nope_general.$SHIPPED_ROW"
+  fi
+fi
 
 # One `test` of each shipped model with the elevation head it is paired with (pose's default),
 # unless its figures exist: settings_run SUFFIX SETTINGS [more test args]
@@ -29,8 +68,8 @@ settings_run() {
   done
 }
 
-# 1. nope_protocol: 500 objects / category + 2,000 random composites, 6,300 steps (the recipe the
-#    held-out-category cross-validation adopted, fixed before its test figures were known); the
+# 1. nope_protocol: 500 objects / category + 2,000 random composites, 12,600 steps (the recipe
+#    the held-out-category cross-validation adopted, fixed before its test figures were known); the
 #    last checkpoint, no selection on the unseen categories. The composites first: every model and
 #    head below trains on them, also when a finished step is skipped.
 render_family composite  # a complete render is a no-op
