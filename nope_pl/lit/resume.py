@@ -14,6 +14,7 @@ the same streams on every rank, so nothing changes there.
 
 from __future__ import annotations
 
+import math
 import random
 from pathlib import Path
 from typing import Any
@@ -201,10 +202,10 @@ class RunLock(Callback):
             self._lock = None
 
 
-def read_metrics_history(version_dir: str | Path, before_step: int) -> list[dict[str, float]]:
+def read_metrics_history(version_dir: str | Path, before_step: float = math.inf) -> list[dict[str, float]]:
     """The rows of ``<version_dir>/metrics.csv`` logged before ``before_step`` (the step of the
-    checkpoint a run resumes from; later rows are logged again by the resumed run), as
-    ``{key: value}`` dicts without the empty cells; [] without a file."""
+    checkpoint a run resumes from; later rows are logged again by the resumed run; every row by
+    default), as ``{key: value}`` dicts without the empty cells; [] without a file."""
     import csv
 
     path = Path(version_dir) / "metrics.csv"

@@ -12,7 +12,6 @@ run has finished is skipped and an interrupted one resumes from its ``last.ckpt`
 from __future__ import annotations
 
 import json
-import math
 import random
 import subprocess
 from dataclasses import dataclass
@@ -47,7 +46,7 @@ def category_folds(n: int, categories: str = "protocol", seed: int | None = None
 def last_val(version_dir: Path) -> dict[str, float]:
     """The last logged value of every validation column of a run's ``metrics.csv``."""
     out: dict[str, float] = {}
-    for row in read_metrics_history(version_dir, before_step=math.inf):
+    for row in read_metrics_history(version_dir):
         out.update({key: value for key, value in row.items() if key.startswith("val/")})
     return out
 

@@ -56,7 +56,7 @@ def fold_curves(recipe: str) -> list[tuple[int, int, float]]:
     from nope_pl.sweeps.category_cv import fold_version_dir
 
     return [(k, row["step"] + 1, round(row[KEY], 2)) for k in range(4)
-            for row in read_metrics_history(fold_version_dir(REPO, "unet_cv", recipe, k), 1 << 62)
+            for row in read_metrics_history(fold_version_dir(REPO, "unet_cv", recipe, k))
             if KEY in row]
 
 
