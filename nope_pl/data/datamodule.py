@@ -22,7 +22,7 @@ from nope_pl.data.dataset import (
     read_split,
     split_exists,
 )
-from nope_pl.data.latent_cache import ImageEncoder, LatentCache
+from nope_pl.data.latent_cache import AugmentedCopy, ImageEncoder, LatentCache
 from nope_pl.data.samplers import (
     ContiguousDistributedSampler,
     ResumableDataLoader,
@@ -99,6 +99,13 @@ class PairDataModule(pl.LightningDataModule):
         augment_sides: ``both`` (reference and query images of a pair) or ``reference`` (the
             query, whose latent is the U-Net's target, stays clean; with cached latents its
             pixels are then not read at all).
+        augment_copies: K > 0 augments every TRAINING view K times once, encodes and caches
+            the K copies, and trains on cached latents only (``serve_images: false``): each
+            side ``augment_sides`` names of each pair is the clean latent or one of the K
+            copies, a fixed choice per pair (so a resumed run sees the same). The
+            augmentation's random draws are then K per view instead of one per step, at the
+            cost of one encoding of the training views per copy instead of two encodings per
+            step. 0 (default): ``augment`` works on served pixels at every step.
         latent_cache_dir: where encoded latents are kept (default ``<root>/.latents``).
         max_train_objects: keep only the first objects of the train split (debugging).
         extra_train_roots: more dataset roots whose ``train_split`` joins the training pairs
@@ -128,6 +135,7 @@ class PairDataModule(pl.LightningDataModule):
         serve_images: bool = True,
         augment: nn.Module | None = None,
         augment_sides: str = "both",
+        augment_copies: int = 0,
         latent_cache_dir: str | None = None,
         max_train_objects: int | None = None,
         extra_train_roots: list[str] = [],  # noqa: B006 (jsonargparse)
@@ -159,19 +167,30 @@ class PairDataModule(pl.LightningDataModule):
         self.eval_batch_size = eval_batch_size
         self.num_workers = num_workers
         self.serve_images = serve_images
-        if augment is not None and not serve_images:
+        if augment_copies < 0:
+            raise ValueError(f"data.augment_copies {augment_copies}: 0 or more")
+        if augment_copies and augment is None:
+            raise ValueError(f"data.augment_copies {augment_copies} needs data.augment (the "
+                             "augmentation its copies are made with)")
+        if augment_copies and serve_images:
+            raise ValueError(f"data.augment_copies {augment_copies} trains on cached latents: set "
+                             "data.serve_images: false (or augment_copies: 0 to augment served pixels)")
+        if augment is not None and not serve_images and not augment_copies:
             raise ValueError("data.augment needs data.serve_images: true (augmentation works on "
-                             "pixels; with cached latents only it would never run)")
+                             "pixels; with cached latents only it would never run) or "
+                             "data.augment_copies > 0 (augmented copies encoded once)")
         if augment_sides not in AUGMENT_SIDES:
             raise ValueError(f"data.augment_sides {augment_sides!r}: one of {', '.join(AUGMENT_SIDES)}")
         self.augment = augment
         self.augment_sides = augment_sides
+        self.augment_copies = int(augment_copies)
         self.latent_cache = LatentCache(latent_cache_dir or self.root / ".latents")
         self.max_train_objects = max_train_objects
         self.extra_train_roots = [Path(r) for r in extra_train_roots]
         self.splits: dict[str, SplitIndex] = {}
         self.latents: dict[str, torch.Tensor] = {}
         self.mirror_latents: dict[str, torch.Tensor] = {}  # attach_latents(mirrored=True)
+        self.copy_latents: dict[str, list[torch.Tensor]] = {}  # training keys: augment_copies
         self.category_names: list[str] = []
 
     # ------------------------------------------------------------------ preparation
@@ -285,25 +304,38 @@ class PairDataModule(pl.LightningDataModule):
         ``mirrored`` also attaches the latents of every view flipped left-right (batches carry
         ``ref_latent_mirror`` and ``query_latent_mirror``), for an elevation head read with the
         mirror average.
+        ``augment_copies`` attaches the training views' augmented copies as well.
         Under DDP rank 0 encodes and writes the cache while the other ranks wait, then all load.
         """
-        trainer = self.trainer
-        kinds = [(self.latents, False)] + ([(self.mirror_latents, True)] if mirrored else [])
+        train_keys = {self.train_split, *(key for key, _ in self._extra_train_keys())}
         for name, split in self.splits.items():
-            for store, flip in kinds:
-                if name in store:
-                    continue
-                is_zero = trainer is None or trainer.is_global_zero
-                if is_zero:
-                    store[name] = self.latent_cache.get_or_compute(
-                        split, encoder, self.image_size, batch_size, device, mirrored=flip
-                    )
-                if trainer is not None:
-                    trainer.strategy.barrier("latent_cache")
-                if not is_zero:
-                    store[name] = self.latent_cache.load(
-                        self.latent_cache.path_for(split, encoder, self.image_size, flip)
-                    )
+            if name not in self.latents:
+                self.latents[name] = self._cached(split, encoder, device, batch_size)
+            if mirrored and name not in self.mirror_latents:
+                self.mirror_latents[name] = self._cached(split, encoder, device, batch_size,
+                                                         mirrored=True)
+            if self.augment_copies and name in train_keys and name not in self.copy_latents:
+                self.copy_latents[name] = [
+                    self._cached(split, encoder, device, batch_size,
+                                 copy=AugmentedCopy(self.augment, k))
+                    for k in range(self.augment_copies)]
+
+    def _cached(self, split: SplitIndex, encoder: ImageEncoder, device, batch_size: int,
+                mirrored: bool = False, copy: AugmentedCopy | None = None) -> torch.Tensor:
+        """One kind of latents of a split from the cache: rank 0 encodes it when missing, the
+        other ranks wait for it, then load it."""
+        trainer = self.trainer
+        is_zero = trainer is None or trainer.is_global_zero
+        latents = None
+        if is_zero:
+            latents = self.latent_cache.get_or_compute(split, encoder, self.image_size, batch_size,
+                                                       device, mirrored=mirrored, copy=copy)
+        if trainer is not None:
+            trainer.strategy.barrier("latent_cache")
+        if not is_zero:
+            latents = self.latent_cache.load(
+                self.latent_cache.path_for(split, encoder, self.image_size, mirrored, copy))
+        return latents
 
     # ------------------------------------------------------------------ datasets and loaders
     def _dataset(self, name: str, cls, objects: list[int] | None = None, query_images: bool = True,
@@ -325,7 +357,8 @@ class PairDataModule(pl.LightningDataModule):
         # references alone augmented: the query's cached latent is the target, its pixels unused
         query_images = not (self.augment is not None and self.augment_sides == "reference"
                             and key in self.latents)
-        return self._dataset(key, TrainPairDataset, objects, query_images, **self.hard_pairs)
+        return self._dataset(key, TrainPairDataset, objects, query_images, **self.hard_pairs,
+                             latent_copies=self.copy_latents.get(key), copy_sides=self.augment_sides)
 
     def train_dataset(self) -> TrainPairDataset | ConcatDataset:
         """The training pairs: the train split, then those of every extra training root
@@ -373,7 +406,7 @@ class PairDataModule(pl.LightningDataModule):
     def on_after_batch_transfer(self, batch: PairBatch, dataloader_idx: int) -> PairBatch:
         trainer = self.trainer
         training = trainer is not None and trainer.training
-        if self.augment is not None and training:
+        if self.augment is not None and training and not self.augment_copies:
             batch.ref_image, batch.ref_latent = self.augment(batch.ref_image), None
             batch.ref_latent_mirror = None
             if self.augment_sides == "both":

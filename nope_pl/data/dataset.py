@@ -260,18 +260,55 @@ def check_hard_pairs(min_deg: float | None, repeat: int, prefix: str = "") -> No
         raise ValueError(f"{prefix}hard_pair_repeat {repeat}: at least 1")
 
 
+def copy_choice(pair: int, side: int, copies: int) -> int:
+    """Which latent pair ``pair``'s ``side`` (0 reference, 1 query) is served: 0 the clean one,
+    1..``copies`` an augmented copy; uniform over the ``copies + 1``, fixed per pair (a
+    splitmix64 hash of its index: no random state, so a resumed run serves the same)."""
+    mask = (1 << 64) - 1
+    x = (2 * pair + side + 0x9E3779B97F4A7C15) & mask
+    x = ((x ^ (x >> 30)) * 0xBF58476D1CE4E5B9) & mask
+    x = ((x ^ (x >> 27)) * 0x94D049BB133111EB) & mask
+    return (x ^ (x >> 31)) % (copies + 1)
+
+
 class TrainPairDataset(_PairDataset):
     """All ordered pairs of distinct views of each object (both directions): 90 per object.
 
     ``hard_pair_min_deg`` over-samples hard pairs: every pair whose relative rotation is at
     least that many degrees appears ``hard_pair_repeat`` times (None: every pair once).
+    ``latent_copies``: K augmented copies of ``latents`` (each (O, 10, c, h, w)); the sides
+    ``copy_sides`` names (``both`` or ``reference``) of pair ``i`` are served the latent
+    :func:`copy_choice` picks among the clean one and the K copies.
     """
 
     def __init__(self, *args, hard_pair_min_deg: float | None = None, hard_pair_repeat: int = 2,
+                 latent_copies: Sequence[torch.Tensor] | None = None, copy_sides: str = "both",
                  **kwargs) -> None:
         check_hard_pairs(hard_pair_min_deg, hard_pair_repeat)
         self.hard_pair_min_deg, self.hard_pair_repeat = hard_pair_min_deg, int(hard_pair_repeat)
         super().__init__(*args, **kwargs)
+        self.latent_copies = list(latent_copies or [])
+        if self.latent_copies and self.latents is None:
+            raise ValueError("latent_copies are copies of the latents: give latents=... too")
+        for copy in self.latent_copies:
+            if copy.shape != self.latents.shape:
+                raise ValueError(f"latent copy of shape {tuple(copy.shape)}, the latents are "
+                                 f"{tuple(self.latents.shape)}")
+        if copy_sides not in ("both", "reference"):
+            raise ValueError(f"copy_sides {copy_sides!r}: both or reference")
+        self.copy_sides = copy_sides
+
+    def __getitem__(self, i: int) -> PairBatch:
+        item = super().__getitem__(i)
+        if not self.latent_copies:
+            return item
+        obj, v_ref, v_query = (int(x) for x in self._pairs[i])
+        stores = [self.latents, *self.latent_copies]
+        item.ref_latent_mirror = item.query_latent_mirror = None  # of the clean views only
+        item.ref_latent = stores[copy_choice(i, 0, len(self.latent_copies))][obj, v_ref].float()
+        if self.copy_sides == "both":
+            item.query_latent = stores[copy_choice(i, 1, len(self.latent_copies))][obj, v_query].float()
+        return item
 
     def _make_pairs(self) -> torch.Tensor:
         n_views = 2 * VIEWS_PER_KIND

@@ -56,7 +56,7 @@ class PoseModule(ResumableRngState, pl.LightningModule):
         self.test_results: dict[str, dict[str, PoseErrorResult]] = {}  # setting -> split -> res
         self.last_val_results: dict[str, dict[str, PoseErrorResult]] = {}
         self._eval_splits: list[str] = []
-        self._category_names: list[str] = []
+        self._category_lookups: dict[str, torch.Tensor] = {}  # split -> (C,) metric position
 
     # ------------------------------------------------------------------ to implement
     @abstractmethod
@@ -77,7 +77,8 @@ class PoseModule(ResumableRngState, pl.LightningModule):
         if dm is None or not hasattr(dm, "eval_splits"):
             return
         self._eval_splits = list(dm.eval_splits)
-        self._category_names = list(dm.category_names)
+        # batches carry the datamodule's category index; each split's metric counts its own
+        self._category_lookups = {split: dm.category_lookup(split) for split in self._eval_splits}
         for stage_name in ("val", "test"):
             for setting in self.eval_settings(stage_name):
                 for split in self._eval_splits:
@@ -90,12 +91,14 @@ class PoseModule(ResumableRngState, pl.LightningModule):
     def _split_name(self, dataloader_idx: int) -> str:
         return self._eval_splits[dataloader_idx] if self._eval_splits else str(dataloader_idx)
 
-    def _local_category_idx(self, metric: PoseErrorMetric, category_idx: torch.Tensor) -> torch.Tensor:
-        lookup = {name: i for i, name in enumerate(metric.category_names)}
-        mapping = torch.tensor(
-            [lookup.get(name, -1) for name in self._category_names], device=category_idx.device
-        )
-        return mapping[category_idx]
+    def _local_category_idx(self, split: str, category_idx: torch.Tensor) -> torch.Tensor:
+        lookup = self._category_lookups.get(split)
+        if lookup is None:
+            raise RuntimeError(f"no category map for evaluation split {split!r}: evaluate through a "
+                               "PairDataModule (trainer.validate/test(model, datamodule=...))")
+        if lookup.device != category_idx.device:
+            lookup = self._category_lookups[split] = lookup.to(category_idx.device)
+        return lookup[category_idx]
 
     def errors_deg(self, batch: PairBatch, prediction: PosePrediction) -> torch.Tensor:
         """(B, K) symmetry-aware geodesic errors of the ranked candidates, degrees."""
@@ -114,7 +117,7 @@ class PoseModule(ResumableRngState, pl.LightningModule):
             prediction = self.predict_topk(batch, max(self.topk), setting)
             errors = self.errors_deg(batch, prediction)
             metric = self.eval_metrics[f"{stage}:{setting}:{split}"]
-            metric.update(errors, self._local_category_idx(metric, batch.category_idx))
+            metric.update(errors, self._local_category_idx(split, batch.category_idx))
 
     def validation_step(self, batch: PairBatch, batch_idx: int, dataloader_idx: int = 0) -> None:
         self._eval_step("val", batch, dataloader_idx)

@@ -72,7 +72,13 @@ settings_run() {
 #    the held-out-category cross-validation adopted, fixed before its test figures were known); the
 #    last checkpoint, no selection on the unseen categories. The composites first: every model and
 #    head below trains on them, also when a finished step is skipped.
-render_family composite  # a complete render is a no-op
+# (Only rendered when something below trains: a checkout with every model shipped goes straight
+# to the figures.)
+for needed in "docs/results/scaling/${ROW}_table1.md" nope_pl/assets/models/nope_protocol/table1.md \
+  nope_pl/assets/elevation/nope_small_kl_protocol.safetensors \
+  nope_pl/assets/elevation/nope_small_kl_general.safetensors nope_pl/assets/models/nope_general/table1.md; do
+  [ -f "$needed" ] || { render_family composite; break; }  # a complete render is a no-op
+done
 [ -f "docs/results/scaling/${ROW}_table1.md" ] || bash scripts/scaling/run_row.sh "$ROW"
 if [ ! -f nope_pl/assets/models/nope_protocol/table1.md ]; then
   row_configs "$ROW"  # the row's configs, as run_row.sh composes them
@@ -102,9 +108,10 @@ fi
 }
 # nope_general: nope_protocol fine-tuned on all 23 categories (configs/shipped/nope_general.yaml),
 # paired with the `general` head.
-[ -f "$GENERAL_CKPT" ] && [ -f runs/nope_general/nope/version_0/val_summary.md ] || \
-  "$PY" -m nope_pl fit --config configs/quickstart.yaml --config configs/shipped/nope_general.yaml --ckpt_path last
+# Trained only while not shipped (a new checkout has the weights but not the run).
 if [ ! -f nope_pl/assets/models/nope_general/table1.md ]; then
+  [ -f "$GENERAL_CKPT" ] && [ -f runs/nope_general/nope/version_0/val_summary.md ] || \
+    "$PY" -m nope_pl fit --config configs/quickstart.yaml --config configs/shipped/nope_general.yaml --ckpt_path last
   "$PY" scripts/ship_model.py nope_general "$GENERAL_CKPT" \
     --recipe "python -m nope_pl fit --config configs/quickstart.yaml --config configs/shipped/nope_general.yaml" \
     --config configs/quickstart.yaml --config configs/shipped/nope_general.yaml \
