@@ -37,18 +37,23 @@ def _clock(seconds: float) -> str:
     return f"{seconds // 3600}:{seconds % 3600 // 60:02d}:{seconds % 60:02d}"
 
 
+def _rate(rate: float, unit: str) -> str:
+    """``2.5 step/s``; below one item a second ``25.0 s/batch`` (``0.0 batch/s`` says nothing)."""
+    return f"{1 / rate:.1f} s/{unit}" if 0 < rate < 1 else f"{rate:.1f} {unit}/s"
+
+
 def progress_line(desc: str, done: int, total: int | None, unit: str, elapsed: float,
                   extra: str = "", rate: float | None = None) -> str:
-    """``desc: done/total unit (pct%), rate unit/s, H:MM:SS left[, extra]``; ``rate`` defaults
+    """``desc: done/total unit (pct%), rate unit/s (or s/unit), H:MM:SS left[, extra]``; ``rate`` defaults
     to the average since the start (``done / elapsed``)."""
     if rate is None:
         rate = done / elapsed if elapsed > 0 else 0.0
     if total:
         left = (total - done) / rate if rate > 0 else float("nan")
         eta = _clock(left) if left == left else "?"
-        text = f"{desc}: {done}/{total} {unit} ({100 * done / total:.0f}%), {rate:.1f} {unit}/s, {eta} left"
+        text = f"{desc}: {done}/{total} {unit} ({100 * done / total:.0f}%), {_rate(rate, unit)}, {eta} left"
     else:
-        text = f"{desc}: {done} {unit}, {rate:.1f} {unit}/s, {_clock(elapsed)} elapsed"
+        text = f"{desc}: {done} {unit}, {_rate(rate, unit)}, {_clock(elapsed)} elapsed"
     return f"{text}, {extra}" if extra else text
 
 

@@ -51,6 +51,8 @@ def test_the_rate_is_the_pace_since_the_previous_line(monkeypatch):
 
 def test_an_explicit_rate_overrides_the_average():
     assert progress_line("x", 5, 10, "it", 100.0, rate=1.0) == "x: 5/10 it (50%), 1.0 it/s, 0:00:05 left"
+    # slower than one a second: seconds per item (a test batch of 337 templates takes ~25 s)
+    assert progress_line("test", 2, 21, "batch", 50.0) == "test: 2/21 batch (10%), 25.0 s/batch, 0:07:55 left"
 
 
 def test_fit_lines_give_the_pace_since_the_previous_line(monkeypatch, capsys):
