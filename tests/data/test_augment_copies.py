@@ -16,8 +16,8 @@ from fake_data import FakeEncoder
 
 from nope_pl.data.augment import AppearanceAugmentation
 from nope_pl.data.batch import collate_pairs
-from nope_pl.data.dataset import copy_choice, read_split
 from nope_pl.data.datamodule import PairDataModule
+from nope_pl.data.dataset import copy_choice, read_split
 from nope_pl.data.latent_cache import AugmentedCopy, LatentCache, encode_split
 
 
