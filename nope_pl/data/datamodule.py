@@ -14,6 +14,7 @@ from torch.utils.data import ConcatDataset, DataLoader
 
 from nope_pl.data.batch import PairBatch, collate_pairs
 from nope_pl.data.dataset import (
+    AUGMENT_SIDES,
     DatasetError,
     EvalPairDataset,
     SplitIndex,
@@ -69,9 +70,6 @@ def ensure_dataset(root: Path, splits: list[str], render: RenderSpec | None) -> 
         train_categories=render.train_categories,
     )
 
-
-#: which images of a training pair ``PairDataModule.augment`` changes
-AUGMENT_SIDES = ("both", "reference")
 
 #: the evaluation split of ``PairDataModule.hold_out_categories``: training-split objects of
 #: categories left out of training (not a folder on disk)
@@ -269,6 +267,10 @@ class PairDataModule(pl.LightningDataModule):
             positions.append(i)
         return positions
 
+    def _train_keys(self) -> list[str]:
+        """The :attr:`splits` keys of the training pairs: the train split, then each extra root's."""
+        return [self.train_split, *(key for key, _ in self._extra_train_keys())]
+
     def _extra_train_keys(self) -> list[tuple[str, Path]]:
         """(key in :attr:`splits`, root) of each extra training root."""
         return [(f"{self.train_split}@{root}", root) for root in self.extra_train_roots]
@@ -307,7 +309,7 @@ class PairDataModule(pl.LightningDataModule):
         ``augment_copies`` attaches the training views' augmented copies as well.
         Under DDP rank 0 encodes and writes the cache while the other ranks wait, then all load.
         """
-        train_keys = {self.train_split, *(key for key, _ in self._extra_train_keys())}
+        train_keys = self._train_keys()
         for name, split in self.splits.items():
             if name not in self.latents:
                 self.latents[name] = self._cached(split, encoder, device, batch_size)
@@ -363,8 +365,7 @@ class PairDataModule(pl.LightningDataModule):
     def train_dataset(self) -> TrainPairDataset | ConcatDataset:
         """The training pairs: the train split, then those of every extra training root
         (without the held-out categories' objects)."""
-        parts = [self._train_part(key) for key in
-                 [self.train_split, *(key for key, _ in self._extra_train_keys())]]
+        parts = [self._train_part(key) for key in self._train_keys()]
         parts = [p for p in parts if len(p)] or parts[:1]
         return ConcatDataset(parts) if len(parts) > 1 else parts[0]
 

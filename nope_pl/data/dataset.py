@@ -260,6 +260,11 @@ def check_hard_pairs(min_deg: float | None, repeat: int, prefix: str = "") -> No
         raise ValueError(f"{prefix}hard_pair_repeat {repeat}: at least 1")
 
 
+#: which views of a training pair augmentation changes (``PairDataModule.augment_sides``,
+#: ``TrainPairDataset.copy_sides``)
+AUGMENT_SIDES = ("both", "reference")
+
+
 def copy_choice(pair: int, side: int, copies: int) -> int:
     """Which latent pair ``pair``'s ``side`` (0 reference, 1 query) is served: 0 the clean one,
     1..``copies`` an augmented copy; uniform over the ``copies + 1``, fixed per pair (a
@@ -294,8 +299,8 @@ class TrainPairDataset(_PairDataset):
             if copy.shape != self.latents.shape:
                 raise ValueError(f"latent copy of shape {tuple(copy.shape)}, the latents are "
                                  f"{tuple(self.latents.shape)}")
-        if copy_sides not in ("both", "reference"):
-            raise ValueError(f"copy_sides {copy_sides!r}: both or reference")
+        if copy_sides not in AUGMENT_SIDES:
+            raise ValueError(f"copy_sides {copy_sides!r}: one of {', '.join(AUGMENT_SIDES)}")
         self.copy_sides = copy_sides
 
     def __getitem__(self, i: int) -> PairBatch:

@@ -70,15 +70,8 @@ settings_run() {
 
 # 1. nope_protocol: 500 objects / category + 2,000 random composites, 12,600 steps (the recipe
 #    the held-out-category cross-validation adopted, fixed before its test figures were known); the
-#    last checkpoint, no selection on the unseen categories. The composites first: every model and
-#    head below trains on them, also when a finished step is skipped.
-# (Only rendered when something below trains: a checkout with every model shipped goes straight
-# to the figures.)
-for needed in "docs/results/scaling/${ROW}_table1.md" nope_pl/assets/models/nope_protocol/table1.md \
-  nope_pl/assets/elevation/nope_small_kl_protocol.safetensors \
-  nope_pl/assets/elevation/nope_small_kl_general.safetensors nope_pl/assets/models/nope_general/table1.md; do
-  [ -f "$needed" ] || { render_family composite; break; }  # a complete render is a no-op
-done
+#    last checkpoint, no selection on the unseen categories (run_row.sh renders the composites
+#    it trains on).
 [ -f "docs/results/scaling/${ROW}_table1.md" ] || bash scripts/scaling/run_row.sh "$ROW"
 if [ ! -f nope_pl/assets/models/nope_protocol/table1.md ]; then
   row_configs "$ROW"  # the row's configs, as run_row.sh composes them
@@ -91,7 +84,9 @@ fi
 #    steps, read with the mirror average) and `general` (all 23 categories + the composites),
 #    each chosen by the cross-validation over held-out categories (docs/results.md, "Choosing a
 #    head for new categories").
+#    Both train on the composites (render_family: a complete render is a no-op).
 [ -f nope_pl/assets/elevation/nope_small_kl_protocol.safetensors ] || {
+  render_family composite
   "$PY" -m nope_pl fit --config configs/elevation/protocol.yaml \
     --config configs/elevation/protocol_objects500.yaml --config configs/elevation/protocol_composites.yaml \
     --config configs/elevation/protocol_composites_steps2x.yaml --config configs/elevation/read_mirror_average.yaml
@@ -100,6 +95,7 @@ fi
   cp "$run/elevation_head.json" nope_pl/assets/elevation/nope_small_kl_protocol.json
 }
 [ -f nope_pl/assets/elevation/nope_small_kl_general.safetensors ] || {
+  render_family composite
   "$PY" -m nope_pl fit --config configs/elevation/protocol.yaml --config configs/elevation/general.yaml \
     --config configs/elevation/general_composites.yaml
   run=$(ls -td runs/elevation_general_composites/general/version_* | head -1)

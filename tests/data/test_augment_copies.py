@@ -101,7 +101,8 @@ def test_training_pairs_serve_the_clean_latent_or_a_copy(fake_dataset, tmp_path,
         torch.testing.assert_close(item.ref_latent, stores[k_ref][obj, v_ref])
         torch.testing.assert_close(item.query_latent, stores[k_query][obj, v_query])
         assert item.ref_image is None and item.query_image is None
-        served[0].add(k_ref), served[1].add(k_query)
+        served[0].add(k_ref)
+        served[1].add(k_query)
     assert served[0] == {0, 1, 2}
     assert served[1] == ({0, 1, 2} if sides == "both" else {0})
     # after transfer the batch is not augmented again (its latents are the augmented ones)
