@@ -25,10 +25,9 @@ from nope_pl.geometry import template_poses, viewpoint_directions
 from nope_pl.geometry.viewpoints import Hemisphere
 from nope_pl.inference.images import (
     DEFAULT_MARGIN,
-    BBox,
+    ImageFiles,
     InputError,
     PreparedImage,
-    load_image,
     prepare_image,
 )
 from nope_pl.inference.result import PoseResult
@@ -173,7 +172,7 @@ def render_cad_templates(
     return CadTemplates(bank, directions, images, level, hemisphere)
 
 
-class CadPoseEstimator:
+class CadPoseEstimator(ImageFiles):
     """Absolute pose of a query by matching it with encoded renders of the object's mesh.
 
     Args:
@@ -216,16 +215,6 @@ class CadPoseEstimator:
                 device=self.device,
             )
         return self._templates
-
-    def load(
-        self,
-        path: str | Path,
-        mask_path: str | Path | None = None,
-        bbox: BBox | str | None = None,
-        name: str = "image",
-    ) -> PreparedImage:
-        """Read, crop and resize an image file for this encoder."""
-        return load_image(path, self.image_size, mask_path, bbox, self.margin, name)
 
     def render(self, R_cam_obj: Tensor) -> PreparedImage:
         """The object seen with rotation ``R_cam_obj`` (3, 3), prepared like a query."""

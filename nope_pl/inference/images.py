@@ -356,3 +356,20 @@ def load_image(
     )
     prepared.source = str(path)
     return prepared
+
+
+class ImageFiles:
+    """``load`` for an estimator that has an ``image_size`` and a crop ``margin``."""
+
+    image_size: int
+    margin: float | None
+
+    def load(
+        self,
+        path: str | Path,
+        mask_path: str | Path | None = None,
+        bbox: BBox | str | None = None,
+        name: str = "image",
+    ) -> PreparedImage:
+        """Read, crop and resize an image file for this estimator (:func:`load_image`)."""
+        return load_image(path, self.image_size, mask_path, bbox, self.margin, name)

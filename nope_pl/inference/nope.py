@@ -27,7 +27,7 @@ from torch import Tensor
 from nope_pl.data.exposure import match_exposure
 from nope_pl.geometry import assumed_reference_rotation
 from nope_pl.inference.checkpoint import read_checkpoint
-from nope_pl.inference.images import DEFAULT_MARGIN, BBox, InputError, PreparedImage, load_image
+from nope_pl.inference.images import DEFAULT_MARGIN, ImageFiles, InputError, PreparedImage
 from nope_pl.inference.result import PoseResult, RefPoseSource
 from nope_pl.retrieval import (
     TemplateBank,
@@ -83,7 +83,7 @@ class ReferenceBank:
         return [h["elevation_deg"] for h in self.ref_elevation["hypotheses"]]
 
 
-class NopePoseEstimator:
+class NopePoseEstimator(ImageFiles):
     """A trained NOPE model wired for single-image inference.
 
     Args:
@@ -198,16 +198,6 @@ class NopePoseEstimator:
         return cls(model, image_size, device=device, **kwargs)
 
     # ---------------------------------------------------------------- inputs
-    def load(
-        self,
-        path: str | Path,
-        mask_path: str | Path | None = None,
-        bbox: BBox | str | None = None,
-        name: str = "image",
-    ) -> PreparedImage:
-        """Read, crop and resize an image file for this model."""
-        return load_image(path, self.image_size, mask_path, bbox, self.margin, name)
-
     @torch.no_grad()
     def encode(self, images: Tensor) -> Tensor:
         """(B, 3, S, S) or (3, S, S) images in [0, 1] -> (B, c, h, w) latents."""
