@@ -10,7 +10,7 @@ top-5 Acc30 and the top-1 flips (>= 150 deg) with the forward ranking alone, on 
 The reverse costs ``K`` U-Net passes per pair (the forward bank 337 per reference).
 
     python scripts/two_way_check.py --split novel_instances --ckpt nope_protocol
-    python scripts/two_way_check.py --fold-run runs/unet_cv/<recipe>/fold0/version_0 --objects 8
+    python scripts/two_way_check.py --fold-run runs/unet_cv/<recipe>/fold0/cv/version_0 --objects 8
 
 ``--fold-run`` reads a fold of the U-Net cross-validation (``scripts/scaling/category_cv.py``)
 on its held-out TRAINING categories (the first ``--objects`` objects of each, 5 x 5 pairs),
