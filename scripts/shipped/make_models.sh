@@ -131,6 +131,9 @@ settings_run settings_query_prior '[reference_frame_hint, reference_frame_estima
 settings_run marginal_query_prior '[reference_frame_marginal]' --model.init_args.query_elevation_prior true
 # 5b. The same marginal without the query's elevation (three hypotheses).
 settings_run marginal '[reference_frame_marginal]'
+# 5c. The full sphere around the reference camera with no elevation head (642 templates): the
+#     template-settings comparison's "nothing known, no head" row (the setting reads no head).
+settings_run reference_frame '[reference_frame]'
 
 # 6. Table 2 (occlusion) of both models, the paper's protocol.
 [ -f "$OUT/occlusion/occlusion.json" ] || "$PY" -m nope_pl sweep occlusion \
