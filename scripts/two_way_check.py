@@ -5,8 +5,9 @@ trained on pairs in both orders, so it can as well predict the reference's laten
 query and ``R.T``. A template ``R`` that is right explains both: this check re-ranks the
 forward top-``K`` of every pair by the sum of the two squared latent distances,
 ``||F(z_ref, R) - z_query||^2 + ||F(z_query, R.T) - z_ref||^2`` (equal weights, fixed before
-any run: both are the same kind of distance on the same latents), and compares top-1 / top-3 /
-top-5 Acc30 and the top-1 flips (>= 150 deg) with the forward ranking alone, on the same pairs.
+any run: both are the same kind of distance on the same latents, each a mean over the latent's
+elements) or by the backward distance alone, and compares top-1 / top-3 / top-5 Acc30 and the
+top-1 flips (>= 150 deg) with the forward ranking alone, on the same pairs.
 The reverse costs ``K`` U-Net passes per pair (the forward bank 337 per reference).
 
     python scripts/two_way_check.py --split novel_instances --ckpt nope_protocol
@@ -43,13 +44,14 @@ SETTINGS = ("benchmark", "reference_frame_hint")
 
 
 def reverse_distances(unet, ref_latent, query_latent, R_candidates, chunk: int = 1024):
-    """``||F(z_query, R.T) - z_ref||^2`` (B, K) for candidates ``R_candidates`` (B, K, 3, 3)."""
+    """``||F(z_query, R.T) - z_ref||^2`` (B, K) for candidates ``R_candidates`` (B, K, 3, 3), the
+    mean over the latent's elements like the forward distances (``reduction="mean"``)."""
     B, K = R_candidates.shape[:2]
     R_rev = R_candidates.transpose(-1, -2).reshape(B * K, 3, 3)
     src = query_latent.repeat_interleave(K, dim=0)
     out = torch.cat([unet(src[i : i + chunk], R_rev[i : i + chunk]) for i in range(0, B * K, chunk)])
     target = ref_latent.repeat_interleave(K, dim=0)
-    return (out - target).flatten(1).pow(2).sum(1).view(B, K)
+    return (out - target).flatten(1).pow(2).mean(1).view(B, K)
 
 
 def load(a):
@@ -89,7 +91,8 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_grad_enabled(False)
     model, dm, split = load(a)
     Kmax = max(a.k)
-    rows = ["forward"] + [f"two-way top-{k}" for k in a.k]
+    rows = (["forward"] + [f"two-way top-{k}" for k in a.k]
+            + [f"backward alone top-{k}" for k in a.k])
     categories = dm.split_categories(split)
     lookup = dm.category_lookup(split)
     metrics = {s: {r: PoseErrorMetric(categories) for r in rows} for s in SETTINGS}
@@ -112,8 +115,8 @@ def main(argv: list[str] | None = None) -> int:
                     order = torch.arange(Kmax).expand(B, Kmax)
                 else:
                     k = int(r.rsplit("-", 1)[1])
-                    order = torch.cat([(d_fwd[:, :k] + d_rev[:, :k]).argsort(1),
-                                       torch.arange(k, Kmax).expand(B, Kmax - k)], 1)
+                    score = d_rev[:, :k] + (d_fwd[:, :k] if r.startswith("two-way") else 0)
+                    order = torch.cat([score.argsort(1), torch.arange(k, Kmax).expand(B, Kmax - k)], 1)
                 R = fwd.topk_R.gather(1, order[..., None, None].expand(B, Kmax, 3, 3))[:, :5]
                 prediction = PosePrediction(R_topk=R, scores=-d_fwd.gather(1, order)[:, :5])
                 metrics[s][r].update(model.errors_deg(batch, prediction), cats)
