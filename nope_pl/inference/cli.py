@@ -191,6 +191,14 @@ def build_parser() -> argparse.ArgumentParser:
         "with --ref-elevation-deg; off: never); pose.json records it as query_elevation",
     )
     g.add_argument(
+        "--two-way",
+        type=int,
+        default=0,
+        metavar="K",
+        help="re-score the K best templates by the reference predicted back from the query "
+        "(K more U-Net passes per query; 0: off, the default); pose.json records it as two_way",
+    )
+    g.add_argument(
         "--no-crop",
         action="store_true",
         help="use whole images (padded to a square) instead of a crop around the object: for "

@@ -66,6 +66,8 @@ class ReferenceBank:
     R_ref: Tensor  # (3, 3) known or assumed object -> reference camera
     ref_pose_source: RefPoseSource  # "known" or "assumed"
     reference: PreparedImage | None = None
+    #: (1, c, h, w) the reference's latent (the two-way scoring predicts it back from the query)
+    ref_latent: Tensor | None = None
     #: how the reference elevation was obtained: {"source": known | given | estimated | none,
     #: "elevation_deg", "std_deg" (estimated only), "head" (estimated only)}
     ref_elevation: dict | None = None
@@ -110,6 +112,9 @@ class NopePoseEstimator(ImageFiles):
             reference elevation was estimated or given (not with a known pose or the full-sphere
             templates), ``off`` never (:data:`QUERY_ELEVATION_CHOICES`). Reported as
             ``query_elevation`` in the result.
+        two_way: re-score the forward top-``two_way`` templates by the reference predicted back
+            from the query (:mod:`nope_pl.retrieval.two_way`; ``two_way`` more U-Net passes
+            per query); 0 off. Reported as ``two_way`` in the result.
     """
 
     def __init__(
@@ -125,6 +130,7 @@ class NopePoseEstimator(ImageFiles):
         bank_dtype: str = "auto",
         exposure_match: bool = False,
         query_elevation: str = "auto",
+        two_way: int = 0,
     ) -> None:
         self.device = torch.device(device)
         try:
@@ -151,6 +157,9 @@ class NopePoseEstimator(ImageFiles):
         if query_elevation not in QUERY_ELEVATION_CHOICES:
             raise InputError(f"--query-elevation {query_elevation!r}: one of {', '.join(QUERY_ELEVATION_CHOICES)}")
         self.query_elevation = query_elevation
+        if two_way < 0:
+            raise InputError(f"--two-way {two_way}: the number of candidates re-scored, >= 0 (0: off)")
+        self.two_way = int(two_way)
 
     @classmethod
     def from_checkpoint(
@@ -270,7 +279,8 @@ class NopePoseEstimator(ImageFiles):
         if elevation["source"] == "estimated":
             setting = estimated_setting
         bank = self._bank(ref_latent, templates)
-        ref_bank = ReferenceBank(bank, templates.directions, setting, R_ref, source, reference, elevation)
+        ref_bank = ReferenceBank(bank, templates.directions, setting, R_ref, source, reference,
+                                 ref_latent, elevation)
         if polars is not None:
             ref_bank.hypotheses = [bank] + [
                 self._bank(ref_latent, templates_for("reference_frame_hint", self.level, polar_deg=p))
@@ -300,7 +310,9 @@ class NopePoseEstimator(ImageFiles):
         latent = self.encode(image)
         log_prior, query_elevation = self._query_prior(ref_bank, image, latent)
         if ref_bank.hypotheses is None:
-            result = match(latent, ref_bank.bank, k=self.k, temperature=self.temperature, log_prior=log_prior)
+            result = match(latent, ref_bank.bank, k=max(self.k, self.two_way), temperature=self.temperature,
+                           log_prior=log_prior)
+            result = self._rescore_two_way(ref_bank, latent, result)
             candidates, R_ref, elevation = ref_bank.bank.R_templates[0], ref_bank.R_ref, ref_bank.ref_elevation
         else:
             result, R_ref, elevation = self._match_marginal(ref_bank, latent, log_prior)
@@ -319,6 +331,7 @@ class NopePoseEstimator(ImageFiles):
         )
         pose.ref_elevation = elevation
         pose.query_elevation = query_elevation
+        pose.two_way = self.two_way
         if gain is not None:
             pose.extras["exposure_gain"] = gain  # query pixels x gain (1: unchanged)
         return pose
@@ -339,6 +352,18 @@ class NopePoseEstimator(ImageFiles):
                   "read": "view_and_mirror" if mirrored else "view"}
         return est.template_log_prior(ref_bank.directions.to(latent.device)), record
 
+    def _rescore_two_way(self, ref_bank: ReferenceBank, latent: Tensor, result):
+        """``result`` re-scored backwards (``two_way``), else as it is."""
+        if not self.two_way:
+            return result
+        from nope_pl.retrieval.two_way import backward_distances, rerank_two_way
+
+        if ref_bank.ref_latent is None:
+            raise ValueError("two_way needs the reference latent in the bank (ReferenceBank.ref_latent)")
+        d_back = backward_distances(self.model.unet, ref_bank.ref_latent.to(latent.device), latent, result.topk_R,
+                                    getattr(self.model, "chunk_size", 1024), bank_torch_dtype(self.bank_dtype))
+        return rerank_two_way(result, d_back, ref_bank.directions.to(latent.device), self.k)
+
     def _match_marginal(self, ref_bank: ReferenceBank, latent: Tensor, log_prior: Tensor | None = None):
         """The query against every elevation hypothesis of ``ref_bank``, the hypothesis summed
         out: (result, the assumed R_ref of the top-1's hypothesis, ``ref_elevation`` with each
@@ -348,8 +373,9 @@ class NopePoseEstimator(ImageFiles):
         inverse = torch.zeros(latent.shape[0], dtype=torch.long, device=latent.device)
         result = match_pairs_marginal(
             [ReferenceBanks(bank, inverse) for bank in ref_bank.hypotheses],
-            ref_bank.hypothesis_log_weight.to(latent.device), latent, k=self.k,
+            ref_bank.hypothesis_log_weight.to(latent.device), latent, k=max(self.k, self.two_way),
             temperature=self.temperature, log_prior=log_prior)
+        result = self._rescore_two_way(ref_bank, latent, result)
         top1_h = int(result.best_hypothesis[0, result.topk_idx[0, 0]])
         top1_elevation = ref_bank.hypothesis_elevation_deg[top1_h]
         elevation = dict(ref_bank.ref_elevation)

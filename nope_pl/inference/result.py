@@ -84,6 +84,9 @@ class PoseResult:
     #: the query's own elevation when it weighed the templates (``query_elevation``):
     #: {"elevation_deg", "std_deg", "head", "read"}; None when it was not used
     query_elevation: dict | None = None
+    #: how many forward candidates were re-scored backwards (:mod:`nope_pl.retrieval.two_way`;
+    #: the distribution and top-k are the two-way ones); 0: forward only
+    two_way: int = 0
     extras: dict = field(default_factory=dict)  # e.g. input file names and crop boxes
 
     @classmethod
@@ -238,6 +241,7 @@ class PoseResult:
             "ref_pose_source": self.ref_pose_source,
             "ref_elevation": self.ref_elevation,
             "query_elevation": self.query_elevation,
+            "two_way": self.two_way,
             "score": float(self.prob[self.pred_idx]),
             "temperature": self.temperature,
             "topk": topk,

@@ -59,7 +59,9 @@ class PoseOptions:
     ``temperature`` (a float, ``auto``, or None: the model's). Inputs: ``margin`` (crop margin
     per side; None: whole images), ``exposure_match`` (each query brought to its reference's
     brightness before matching), ``query_elevation`` (``auto`` | ``off``: the query's
-    estimated elevation weighs the templates when the reference elevation is estimated or given). CAD templates: ``cad`` / ``cad_mesh`` (the mesh to render),
+    estimated elevation weighs the templates when the reference elevation is estimated or given),
+    ``two_way`` (the forward top-``two_way`` templates re-scored by the reference predicted back
+    from the query; 0 off). CAD templates: ``cad`` / ``cad_mesh`` (the mesh to render),
     ``hemisphere``; ``mesh`` for ``check.png``; ``up_axis`` of mesh files; ``record``
     (``SPLIT_DIR:IDX``, a dataset object: mesh, symmetry, view poses). ``figures``: write
     ``pose.png`` / ``check.png`` beside ``pose.json``.
@@ -78,6 +80,7 @@ class PoseOptions:
     margin: float | None = DEFAULT_MARGIN
     exposure_match: bool = False
     query_elevation: str = "auto"
+    two_way: int = 0
     cad: bool = False
     cad_mesh: str | None = None
     mesh: str | None = None
@@ -100,6 +103,8 @@ class PoseOptions:
         if self.query_elevation not in QUERY_ELEVATION_CHOICES:
             raise InputError(f"{n('query_elevation')} {self.query_elevation!r}: one of "
                              f"{', '.join(QUERY_ELEVATION_CHOICES)}")
+        if self.two_way < 0:
+            raise InputError(f"{n('two_way')} {self.two_way}: the number of candidates re-scored, >= 0 (0: off)")
         if self.templates not in TEMPLATE_CHOICES:
             raise InputError(f"{n('templates')} {self.templates!r}: one of {', '.join(TEMPLATE_CHOICES)}")
         return self
@@ -170,6 +175,7 @@ class PoseSession:
                 margin=options.margin,
                 exposure_match=options.exposure_match,
                 query_elevation=options.query_elevation,
+                two_way=options.two_way,
             )
         self.image_size = self.estimator.image_size
         self._banks: dict[tuple, object] = {}

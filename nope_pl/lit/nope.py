@@ -29,6 +29,7 @@ from nope_pl.retrieval.estimate import (
     match_pairs,
     match_pairs_marginal,
 )
+from nope_pl.retrieval.two_way import backward_distances, rerank_two_way
 from nope_pl.runtime import bank_torch_dtype, check_bank_dtype, preferred_bank_dtype
 
 __all__ = ["TEST_SETTINGS", "NopeModule", "TestSetting"]
@@ -80,6 +81,9 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
             ``query_elevation_std_scale``; :meth:`~nope_pl.models.elevation.ElevationEstimate.log_density`).
             Needs ``elevation_head``; the other settings are not affected.
         temperature: softmax temperature on mean squared latent distances (None: adaptive).
+        two_way: re-score each pair's forward top-``two_way`` templates by the reference
+            predicted back from the query (:mod:`nope_pl.retrieval.two_way`; ``two_way`` more
+            U-Net passes per pair); 0 off. Every setting, validation and test alike.
         chunk_size: U-Net items per forward pass when predicting template latents.
         bank_dtype: precision of template prediction: float32, float16, bfloat16 or ``auto``
             (bfloat16 where the CPU or GPU the module runs on computes it natively, else float32
@@ -95,7 +99,8 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
     #: options that ``test --ckpt_path`` takes from the config / command line, not the checkpoint
     EVALUATION_HPARAMS = (
         "val_template_level", "test_template_level", "test_settings", "elevation_head",
-        "elevation_std_scale", "query_elevation_prior", "query_elevation_std_scale", "temperature", "chunk_size", "bank_dtype", "topk", "thresholds_deg",
+        "elevation_std_scale", "query_elevation_prior", "query_elevation_std_scale", "temperature",
+        "two_way", "chunk_size", "bank_dtype", "topk", "thresholds_deg",
     )
 
     def __init__(
@@ -117,6 +122,7 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
         query_elevation_prior: bool = False,
         query_elevation_std_scale: float = 1.0,
         temperature: float | None = None,
+        two_way: int = 0,
         chunk_size: int = 1024,
         bank_dtype: Literal["float32", "float16", "bfloat16", "auto"] = "float32",
         use_latent_cache: bool = True,
@@ -164,6 +170,9 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
         self.query_elevation_std_scale = float(query_elevation_std_scale)
         self.__dict__["_elevation_head"] = None  # loaded on first use; not part of the weights
         self.temperature, self.chunk_size = temperature, chunk_size
+        if two_way < 0:
+            raise ValueError(f"two_way {two_way}: the number of candidates re-scored, >= 0 (0: off)")
+        self.two_way = int(two_way)
         self.bank_dtype_choice = check_bank_dtype(bank_dtype)
         self._bank_dtype_on: tuple[torch.device, str] | None = None  # auto, resolved per device
         self.use_latent_cache = use_latent_cache
@@ -365,10 +374,15 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
         grid = first.bank.directions  # (N, 3) shared, or (U, N, 3): each pair's through inverse
         grid = grid[first.inverse] if grid.dim() == 3 else grid
         prior = self.query_log_prior(batch, query, grid, setting)
+        n = max(k, self.two_way)  # the candidates the two-way scoring checks backwards
         if setting == "reference_frame_marginal":
-            result = match_pairs_marginal(*banks, query, k, temperature, log_prior=prior)
+            result = match_pairs_marginal(*banks, query, n, temperature, log_prior=prior)
         else:
-            result = match_pairs(banks, query, k, temperature, log_prior=prior)
+            result = match_pairs(banks, query, n, temperature, log_prior=prior)
+        if self.two_way:
+            d_back = backward_distances(self.unet, ref, query, result.topk_R, self.chunk_size,
+                                        bank_torch_dtype(self.resolved_bank_dtype()))
+            result = rerank_two_way(result, d_back, grid, k)
         return PosePrediction(
             R_topk=result.topk_R,
             scores=result.log_prob.gather(1, result.topk_idx),

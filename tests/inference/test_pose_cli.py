@@ -222,7 +222,8 @@ def test_bad_inputs_give_clear_errors(tiny_ckpt, tmp_path, capsys, monkeypatch, 
 
 
 @pytest.mark.parametrize(
-    ("flag", "value"), [("--template-level", "7"), ("--topk", "0"), ("--ref-elevation-deg", "120")]
+    ("flag", "value"),
+    [("--template-level", "7"), ("--topk", "0"), ("--ref-elevation-deg", "120"), ("--two-way", "-1")],
 )
 def test_out_of_range_options_are_usage_errors(tmp_path, capsys, flag, value):
     with pytest.raises(SystemExit) as exit_info:
@@ -240,3 +241,32 @@ def test_python_api_matches_several_queries_against_one_bank(tiny_ckpt, tiny_dat
     for r in results:
         assert r.topk_idx.shape == (3,) and abs(float(r.prob.sum()) - 1) < 1e-5
         torch.testing.assert_close(r.R_query_ref, bank.bank.R_templates[0, r.pred_idx])
+
+
+def test_two_way_rescores_the_candidates_and_is_recorded(tiny_ckpt, tiny_dataset, tmp_path):
+    """``--two-way K`` / ``NopePoseEstimator(two_way=K)``: the forward top-K re-ranked by the
+    summed forward and backward distances (written out with the U-Net), ``two_way`` in
+    pose.json; the distribution is still one over every template."""
+    from nope_pl.retrieval.matching import squared_l2_distances
+
+    folder = tiny_dataset / "unseen" / "images" / "000000"
+    plain = NopePoseEstimator.from_checkpoint(tiny_ckpt, level=0, k=6, temperature=0.05, bank_dtype="float32")
+    both = NopePoseEstimator.from_checkpoint(tiny_ckpt, level=0, k=3, temperature=0.05, bank_dtype="float32",
+                                             two_way=6)
+    ref = plain.load(folder / "000000_ref.png")
+    bank = plain.reference_bank(ref, ref_polar_deg=60.0)
+    query = plain.load(folder / "000001_query.png")
+    forward, result = plain.match(bank, query), both.match(bank, query)
+    R = bank.bank.R_templates[0, forward.topk_idx]  # (6, 3, 3)
+    with torch.no_grad():
+        q, z = plain.encode(query.image), bank.ref_latent
+        d_back = squared_l2_distances(z, plain.model.unet(q.expand(6, -1, -1, -1), R.transpose(-1, -2))[None])[0]
+    expected = forward.topk_idx[(forward.distances[forward.topk_idx] + d_back).argsort(stable=True)[:3]]
+    assert result.topk_idx.tolist() == expected.tolist()
+    assert result.two_way == 6 and forward.two_way == 0
+    assert abs(float(result.prob.sum()) - 1) < 1e-5 and result.prob.shape == forward.prob.shape
+    out = tmp_path / "o"
+    assert main(["--ckpt", str(tiny_ckpt), "--ref", str(folder / "000000_ref.png"), "--query",
+                 str(folder / "000001_query.png"), "--ref-elevation-deg", "30", "--template-level", "0",
+                 "--two-way", "4", "--no-figure", "--out", str(out)]) == 0
+    assert json.loads((out / "pose.json").read_text())["two_way"] == 4

@@ -196,3 +196,35 @@ def test_query_elevation_prior_weighs_templates_by_the_query_camera_elevation(fa
     torch.testing.assert_close(pred.R_topk, templates.R_templates[torch.arange(len(batch))[:, None], best.indices])
     assert not torch.allclose(pred.scores, unweighted.scores)  # the prior did something
     torch.testing.assert_close(plain.scores, again.scores)  # and nothing in the benchmark setting
+
+
+def test_two_way_rescores_the_forward_candidates_by_the_reference_predicted_back(setup):
+    """``two_way=K``: each pair's forward top-K templates re-ranked by the summed forward and
+    backward distances (the reference predicted from the query and ``R.T``), written out here
+    with the U-Net itself; the other settings' machinery is shared, so benchmark suffices."""
+    from nope_pl.retrieval.matching import squared_l2_distances
+
+    dm, model, _ = setup
+    dm.setup("test")
+    dm.attach_latents(model.encoder)
+    batch = collate_pairs([dm.eval_dataset("unseen")[i] for i in range(0, 50, 5)])
+    model.eval()
+    with torch.no_grad():
+        forward = model.predict_topk(batch, 6, "benchmark")
+        model.two_way = 6
+        both = model.predict_topk(batch, 3, "benchmark")
+        model.two_way = 0
+        B = len(batch)
+        R = forward.R_topk  # (B, 6, 3, 3), forward order
+        d_fwd = torch.stack([squared_l2_distances(batch.query_latent[i:i + 1],
+                                                  model.unet(batch.ref_latent[i:i + 1].expand(6, -1, -1, -1), R[i])[None])[0]
+                             for i in range(B)])
+        d_back = torch.stack([squared_l2_distances(batch.ref_latent[i:i + 1],
+                                                   model.unet(batch.query_latent[i:i + 1].expand(6, -1, -1, -1),
+                                                              R[i].transpose(-1, -2))[None])[0]
+                              for i in range(B)])
+    order = (d_fwd + d_back).argsort(dim=1, stable=True)[:, :3]
+    torch.testing.assert_close(both.R_topk, R[torch.arange(B)[:, None], order], rtol=0, atol=0)
+    assert (both.scores[:, :-1] >= both.scores[:, 1:]).all()  # ranked by the two-way score
+    with pytest.raises(ValueError, match="two_way"):
+        NopeModule(unet=tiny_unet_config(), encoder="embedded", two_way=-1)

@@ -1,0 +1,89 @@
+"""Two-way scoring: each candidate template checked forward and backward.
+
+The U-Net ``F`` predicts the QUERY's latent from the reference's and a relative rotation ``R``
+(the template bank, the forward direction). It was trained on pairs in both orders, so it also
+predicts the REFERENCE's latent from the query's and ``R.T`` (the backward direction). A right
+template explains both; a wrong one (a front/back flip that happens to look like the query from
+the reference) need not look like the reference from the query.
+
+:func:`rerank_two_way` takes a forward match (top-``K`` candidates) and adds, for each
+candidate ``j``, its backward distance ``d_back(j) = ||F(z_query, R_j.T) - z_ref||^2`` (the
+mean over the latent's elements, as the forward distances) at the forward temperature ``T``:
+
+    log p2(j) = log p(j) - d_back(j) / T  (renormalised)
+
+i.e. the two likelihoods multiplied, the forward one with its prior if it had one. Only the
+``K`` candidates are checked backwards (``K`` U-Net passes per query, against 337 per reference
+for the forward bank); every other template is given the largest backward distance of the
+candidates, so its (already small) probability is never raised. Top-k, the distribution and
+its ambiguity summary are those of ``p2``; ``distances`` stay the forward ones.
+Measured in docs/results.md ("A template scored in both directions").
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import torch
+from torch import Tensor
+
+from nope_pl.retrieval.ambiguity import AmbiguityConfig, summarize_ambiguity
+from nope_pl.retrieval.bank import DEFAULT_CHUNK_SIZE, UNetCallable, build_template_bank
+from nope_pl.retrieval.matching import MatchResult, squared_l2_distances
+
+__all__ = ["backward_distances", "rerank_two_way"]
+
+
+def backward_distances(
+    unet: UNetCallable,
+    ref_latent: Tensor,
+    query_latent: Tensor,
+    R_candidates: Tensor,
+    chunk_size: int | None = DEFAULT_CHUNK_SIZE,
+    dtype: torch.dtype | None = None,
+) -> Tensor:
+    """(B, K) ``||F(z_query, R.T) - z_ref||^2`` (mean over elements) of each pair's candidate
+    ``R_query_ref`` ``R_candidates`` (B, K, 3, 3); ``ref_latent`` / ``query_latent`` (B, c, h, w)
+    or a single reference (1, c, h, w) for all queries. ``dtype`` as for the bank."""
+    B = query_latent.shape[0]
+    if R_candidates.dim() != 4 or R_candidates.shape[0] != B:
+        raise ValueError(f"R_candidates must be (B={B}, K, 3, 3), got {tuple(R_candidates.shape)}")
+    ref_latent = ref_latent.to(query_latent.device).expand(B, *ref_latent.shape[1:])
+    predicted = build_template_bank(
+        unet, query_latent, R_candidates.transpose(-1, -2), chunk_size=chunk_size, dtype=dtype
+    ).latents  # (B, K, c, h, w): the reference seen from each candidate, predicted from the query
+    return squared_l2_distances(ref_latent.float(), predicted)
+
+
+def rerank_two_way(
+    result: MatchResult,
+    d_back: Tensor,
+    directions: Tensor,
+    k: int | None = None,
+    ambiguity: AmbiguityConfig | None = None,
+) -> MatchResult:
+    """``result`` re-scored by the backward distances ``d_back`` (B, K) of its top-K candidates
+    (:func:`backward_distances` of ``result.topk_R``); ``directions`` (N, 3) or (B, N, 3) the
+    templates' camera directions (for the ambiguity summary); ``k`` candidates kept (default
+    all K). Works for a marginal match as well (its fields beyond :class:`MatchResult` kept)."""
+    B, K = result.topk_idx.shape
+    if d_back.shape != (B, K):
+        raise ValueError(f"d_back must be (B={B}, K={K}), got {tuple(d_back.shape)}")
+    d_back = d_back.to(result.log_prob)
+    filled = d_back.amax(1, keepdim=True).expand_as(result.log_prob).clone()
+    filled.scatter_(1, result.topk_idx, d_back)
+    log_prob = torch.log_softmax(result.log_prob - filled / result.temperature.to(filled)[:, None], dim=-1)
+    prob = log_prob.exp()
+    order = log_prob.gather(1, result.topk_idx).argsort(dim=1, descending=True, stable=True)[:, : k or K]
+    topk_idx = result.topk_idx.gather(1, order)
+    topk_R = result.topk_R.gather(1, order[..., None, None].expand(*order.shape, 3, 3))
+    return dataclasses.replace(
+        result,
+        log_prob=log_prob,
+        prob=prob,
+        topk_idx=topk_idx,
+        topk_R=topk_R,
+        topk_scores=prob.gather(1, topk_idx),
+        R_pred=topk_R[:, 0],
+        ambiguity=summarize_ambiguity(prob, directions, ambiguity, log_prob=log_prob),
+    )
