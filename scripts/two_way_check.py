@@ -8,7 +8,10 @@ forward top-``K`` of every pair by the sum of the two squared latent distances,
 any run: both are the same kind of distance on the same latents, each a mean over the latent's
 elements) or by the backward distance alone, and compares top-1 / top-3 / top-5 Acc30 and the
 top-1 flips (>= 150 deg) with the forward ranking alone, on the same pairs.
-The reverse costs ``K`` U-Net passes per pair (the forward bank 337 per reference).
+The reverse costs ``K`` U-Net passes per pair (the forward bank 337 per reference). The
+backward distances are :func:`nope_pl.retrieval.two_way.backward_distances`, what
+``NopeModule(two_way=K)`` and ``pose --two-way K`` use; this script also re-ranks by the
+backward distance alone and for several ``K`` at once.
 
     python scripts/two_way_check.py --split novel_instances --ckpt nope_protocol
     python scripts/two_way_check.py --fold-run runs/unet_cv/<recipe>/fold0/cv/version_0 --objects 8
@@ -39,19 +42,9 @@ from nope_pl.inference.shipped import is_shipped, materialize
 from nope_pl.lit.base import PosePrediction
 from nope_pl.metrics import PoseErrorMetric
 from nope_pl.retrieval.estimate import build_reference_banks, match_pairs
+from nope_pl.retrieval.two_way import backward_distances
 
 SETTINGS = ("benchmark", "reference_frame_hint")
-
-
-def reverse_distances(unet, ref_latent, query_latent, R_candidates, chunk: int = 1024):
-    """``||F(z_query, R.T) - z_ref||^2`` (B, K) for candidates ``R_candidates`` (B, K, 3, 3), the
-    mean over the latent's elements like the forward distances (``reduction="mean"``)."""
-    B, K = R_candidates.shape[:2]
-    R_rev = R_candidates.transpose(-1, -2).reshape(B * K, 3, 3)
-    src = query_latent.repeat_interleave(K, dim=0)
-    out = torch.cat([unet(src[i : i + chunk], R_rev[i : i + chunk]) for i in range(0, B * K, chunk)])
-    target = ref_latent.repeat_interleave(K, dim=0)
-    return (out - target).flatten(1).pow(2).mean(1).view(B, K)
 
 
 def load(a):
@@ -109,7 +102,7 @@ def main(argv: list[str] | None = None) -> int:
             banks = build_reference_banks(model.unet, batch.ref_latent, templates, key, 256)
             fwd = match_pairs(banks, batch.query_latent, Kmax)
             d_fwd = fwd.distances.gather(1, fwd.topk_idx)  # (B, Kmax), best first
-            d_rev = reverse_distances(model.unet, batch.ref_latent, batch.query_latent, fwd.topk_R)
+            d_rev = backward_distances(model.unet, batch.ref_latent, batch.query_latent, fwd.topk_R)
             for r in rows:
                 if r == "forward":
                     order = torch.arange(Kmax).expand(B, Kmax)
