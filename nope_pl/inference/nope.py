@@ -36,6 +36,7 @@ from nope_pl.retrieval import (
     resolve_template_setting,
     templates_for,
 )
+from nope_pl.retrieval.two_way import check_two_way, rescore_two_way
 from nope_pl.runtime import bank_torch_dtype, check_bank_dtype, preferred_bank_dtype
 
 __all__ = ["ESTIMATED_SETTINGS", "NOTHING_KNOWN_SETTING", "NopePoseEstimator", "ReferenceBank"]
@@ -157,9 +158,10 @@ class NopePoseEstimator(ImageFiles):
         if query_elevation not in QUERY_ELEVATION_CHOICES:
             raise InputError(f"--query-elevation {query_elevation!r}: one of {', '.join(QUERY_ELEVATION_CHOICES)}")
         self.query_elevation = query_elevation
-        if two_way < 0:
-            raise InputError(f"--two-way {two_way}: the number of candidates re-scored, >= 0 (0: off)")
-        self.two_way = int(two_way)
+        try:
+            self.two_way = check_two_way(two_way, "--two-way")
+        except ValueError as e:
+            raise InputError(str(e)) from None
 
     @classmethod
     def from_checkpoint(
@@ -356,13 +358,11 @@ class NopePoseEstimator(ImageFiles):
         """``result`` re-scored backwards (``two_way``), else as it is."""
         if not self.two_way:
             return result
-        from nope_pl.retrieval.two_way import backward_distances, rerank_two_way
-
         if ref_bank.ref_latent is None:
             raise ValueError("two_way needs the reference latent in the bank (ReferenceBank.ref_latent)")
-        d_back = backward_distances(self.model.unet, ref_bank.ref_latent.to(latent.device), latent, result.topk_R,
-                                    getattr(self.model, "chunk_size", 1024), bank_torch_dtype(self.bank_dtype))
-        return rerank_two_way(result, d_back, ref_bank.directions.to(latent.device), self.k)
+        return rescore_two_way(self.model.unet, ref_bank.ref_latent.to(latent.device), latent, result,
+                               ref_bank.directions.to(latent.device), self.k,
+                               getattr(self.model, "chunk_size", 1024), bank_torch_dtype(self.bank_dtype))
 
     def _match_marginal(self, ref_bank: ReferenceBank, latent: Tensor, log_prior: Tensor | None = None):
         """The query against every elevation hypothesis of ``ref_bank``, the hypothesis summed

@@ -36,6 +36,7 @@ from nope_pl.inference.images import (
 from nope_pl.inference.inputs import PairSpec, RecordViews, read_pose_file, read_record
 from nope_pl.inference.nope import ESTIMATED_SETTINGS, QUERY_ELEVATION_CHOICES
 from nope_pl.retrieval import resolve_template_setting
+from nope_pl.retrieval.two_way import check_two_way
 
 __all__ = ["EMBEDDED_IMAGE_SIZE", "PairSpec", "PoseOptions", "PoseSession"]
 
@@ -103,8 +104,10 @@ class PoseOptions:
         if self.query_elevation not in QUERY_ELEVATION_CHOICES:
             raise InputError(f"{n('query_elevation')} {self.query_elevation!r}: one of "
                              f"{', '.join(QUERY_ELEVATION_CHOICES)}")
-        if self.two_way < 0:
-            raise InputError(f"{n('two_way')} {self.two_way}: the number of candidates re-scored, >= 0 (0: off)")
+        try:
+            check_two_way(self.two_way, n("two_way"))
+        except ValueError as e:
+            raise InputError(str(e)) from None
         if self.templates not in TEMPLATE_CHOICES:
             raise InputError(f"{n('templates')} {self.templates!r}: one of {', '.join(TEMPLATE_CHOICES)}")
         return self

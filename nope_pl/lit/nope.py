@@ -29,7 +29,7 @@ from nope_pl.retrieval.estimate import (
     match_pairs,
     match_pairs_marginal,
 )
-from nope_pl.retrieval.two_way import backward_distances, rerank_two_way
+from nope_pl.retrieval.two_way import check_two_way, rescore_two_way
 from nope_pl.runtime import bank_torch_dtype, check_bank_dtype, preferred_bank_dtype
 
 __all__ = ["TEST_SETTINGS", "NopeModule", "TestSetting"]
@@ -170,9 +170,7 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
         self.query_elevation_std_scale = float(query_elevation_std_scale)
         self.__dict__["_elevation_head"] = None  # loaded on first use; not part of the weights
         self.temperature, self.chunk_size = temperature, chunk_size
-        if two_way < 0:
-            raise ValueError(f"two_way {two_way}: the number of candidates re-scored, >= 0 (0: off)")
-        self.two_way = int(two_way)
+        self.two_way = check_two_way(two_way)
         self.bank_dtype_choice = check_bank_dtype(bank_dtype)
         self._bank_dtype_on: tuple[torch.device, str] | None = None  # auto, resolved per device
         self.use_latent_cache = use_latent_cache
@@ -380,9 +378,8 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
         else:
             result = match_pairs(banks, query, n, temperature, log_prior=prior)
         if self.two_way:
-            d_back = backward_distances(self.unet, ref, query, result.topk_R, self.chunk_size,
-                                        bank_torch_dtype(self.resolved_bank_dtype()))
-            result = rerank_two_way(result, d_back, grid, k)
+            result = rescore_two_way(self.unet, ref, query, result, grid, k, self.chunk_size,
+                                     bank_torch_dtype(self.resolved_bank_dtype()))
         return PosePrediction(
             R_topk=result.topk_R,
             scores=result.log_prob.gather(1, result.topk_idx),

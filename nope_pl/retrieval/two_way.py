@@ -31,7 +31,14 @@ from nope_pl.retrieval.ambiguity import AmbiguityConfig, summarize_ambiguity
 from nope_pl.retrieval.bank import DEFAULT_CHUNK_SIZE, UNetCallable, build_template_bank
 from nope_pl.retrieval.matching import MatchResult, squared_l2_distances
 
-__all__ = ["backward_distances", "rerank_two_way"]
+__all__ = ["backward_distances", "check_two_way", "rerank_two_way", "rescore_two_way"]
+
+
+def check_two_way(value: int, option: str = "two_way") -> int:
+    """``value`` (the candidates re-scored; 0 off) if it is >= 0, else a ValueError naming ``option``."""
+    if value < 0:
+        raise ValueError(f"{option} {value}: the number of candidates re-scored, >= 0 (0: off)")
+    return int(value)
 
 
 def backward_distances(
@@ -87,3 +94,19 @@ def rerank_two_way(
         R_pred=topk_R[:, 0],
         ambiguity=summarize_ambiguity(prob, directions, ambiguity, log_prob=log_prob),
     )
+
+
+def rescore_two_way(
+    unet: UNetCallable,
+    ref_latent: Tensor,
+    query_latent: Tensor,
+    result: MatchResult,
+    directions: Tensor,
+    k: int | None = None,
+    chunk_size: int | None = DEFAULT_CHUNK_SIZE,
+    dtype: torch.dtype | None = None,
+) -> MatchResult:
+    """:func:`backward_distances` of ``result``'s candidates, then :func:`rerank_two_way`: what
+    ``NopeModule(two_way=K)`` and ``NopePoseEstimator(two_way=K)`` run after the forward match."""
+    d_back = backward_distances(unet, ref_latent, query_latent, result.topk_R, chunk_size, dtype)
+    return rerank_two_way(result, d_back, directions, k)
