@@ -8,6 +8,8 @@ after a warm-up of both, so that a machine speeding up or slowing down biases ne
   them), for the CPU U-Net and the paper U-Net, both in float32; and, where the device has
   native half precision, the CPU U-Net's batched bank in that precision (what ``pose`` runs by
   default there) against the same float32 loop;
+- **two-way top-40 per query** (``pose --two-way 40``): the 40 backward U-Net passes one query
+  adds, against the 337-template bank one reference costs (CPU U-Net, the bank's dtype here);
 - **neighbour search per query**: one 4x32x32 query latent against 342 templates, against the
   paper's 0.18 s (one V100);
 - **bank memory**: 342 templates of 4x32x32 latents in float32 and float16, against the
@@ -132,6 +134,33 @@ def _bank_row(name: str, R_all, gen, device: torch.device, quick: bool, repeats:
 
 
 @torch.inference_mode()
+def _two_way_rows(device: torch.device, repeats: int, k: int = 40) -> list[dict]:
+    """What two-way scoring adds per query (``k`` backward passes) beside the reference's bank."""
+    from nope_pl.geometry.rotations import rotation_6d_to_matrix
+    from nope_pl.retrieval.bank import benchmark_templates, build_template_bank
+    from nope_pl.retrieval.two_way import backward_distances
+
+    unet, fields = _unet("cpu", device)
+    shape = (fields["latent_channels"], fields["latent_size"], fields["latent_size"])
+    gen = torch.Generator().manual_seed(2)
+    R_ref = rotation_6d_to_matrix(torch.randn(1, 6, generator=gen))
+    R_all = benchmark_templates(R_ref, level=2).R_templates.to(device)  # (1, 337, 3, 3)
+    ref, query = (torch.randn(1, *shape, generator=gen).to(device) for _ in range(2))
+    dtype = getattr(torch, preferred_bank_dtype(device))
+
+    def two_way():
+        backward_distances(unet, ref, query, R_all[:, :k], dtype=dtype)
+
+    def bank():
+        build_template_bank(unet, ref, R_all, dtype=dtype)
+
+    t_two_way, t_bank = _side_by_side(two_way, bank, device, repeats)
+    return [_row(f"two-way top-{k} per query, unet_cpu", f"{k} backward passes", t_two_way,
+                 f"the bank of one reference ({R_all.shape[1]} templates)", t_bank, "s",
+                 f"{dtype}".replace("torch.", ""))]
+
+
+@torch.inference_mode()
 def _search_and_memory_rows(device: torch.device, repeats: int) -> list[dict]:
     from nope_pl.retrieval.matching import squared_l2_distances
 
@@ -220,7 +249,8 @@ def _training_rows(device: torch.device, quick: bool, repeats: int) -> list[dict
 def run_table(device: str = "cpu", quick: bool = False) -> dict:
     dev = torch.device(device)
     repeats = 1 if quick else 5
-    rows = _bank_rows(dev, quick, repeats) + _search_and_memory_rows(dev, repeats) + _training_rows(dev, quick, repeats)
+    rows = (_bank_rows(dev, quick, repeats) + _two_way_rows(dev, repeats) + _search_and_memory_rows(dev, repeats)
+            + _training_rows(dev, quick, repeats))
     name = torch.cuda.get_device_name(dev) if dev.type == "cuda" else (platform.processor() or platform.machine())
     return {
         "date": datetime.datetime.now().isoformat(timespec="seconds"),
