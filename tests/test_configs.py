@@ -5,6 +5,7 @@ point the data at a tiny on-disk dataset and swap weights that need a network (t
 or a GPU for small local stand-ins. A broken class path or argument name fails here.
 """
 
+import json
 from pathlib import Path
 
 import pytest
@@ -128,9 +129,12 @@ def test_test_subcommand_reloads_a_fit_checkpoint(fake_dataset, tmp_path):
     override = [a.replace(str(tmp_path / "logs"), str(logs)) for a in common
                 if not a.startswith("--model.init_args.test_settings")]
     assert main(["test", "--config", str(config), f"--ckpt_path={ckpt}", *override,
-                 "--model.init_args.test_settings=[reference_frame_hint]"]) == 0
+                 "--model.init_args.test_settings=[reference_frame_hint]", "--model.init_args.two_way=3"]) == 0
     text = next(logs.rglob("results.md")).read_text()
     assert "setting: reference_frame_hint" in text and "setting: benchmark" not in text
+    # and the tables say which options made them
+    assert "two_way 3" in text and "test_settings ['reference_frame_hint']" in text
+    assert json.loads(next(logs.rglob("results.json")).read_text())["evaluation"]["two_way"] == 3
 
 
 @pytest.mark.parametrize("kind", ["identity", "random_template"])

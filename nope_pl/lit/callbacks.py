@@ -36,10 +36,13 @@ class ResultsWriter(pl.Callback):
             return
         out.mkdir(parents=True, exist_ok=True)
         md_parts, csv_parts = [], []
+        options = pl_module.evaluation_options() if hasattr(pl_module, "evaluation_options") else {}
+        said = ", ".join(f"{name} {value}" for name, value in options.items())
         for setting, by_split in results.items():
             header, rows = table1_rows(by_split, self.unseen_split)
             md_parts.append(f"## {type(pl_module).__name__} - setting: {setting}\n\n"
-                            f"Acc in %, median in degrees.\n\n{table_to_markdown(header, rows)}\n")
+                            f"Acc in %, median in degrees.{f' Evaluated with: {said}.' if said else ''}\n\n"
+                            f"{table_to_markdown(header, rows)}\n")
             csv_parts.append("\n".join(f"{setting},{line}" if i else f"setting,{line}"
                                        for i, line in enumerate(table_to_csv(header, rows).strip().splitlines())))
         payload = {
@@ -48,6 +51,7 @@ class ResultsWriter(pl.Callback):
             # the template bank's precision (``bank_dtype: auto`` resolved for the machine)
             **({"bank_dtype": pl_module.resolved_bank_dtype()}
                if hasattr(pl_module, "resolved_bank_dtype") else {}),
+            **({"evaluation": options} if options else {}),  # how the figures were made
             "settings": {s: results_to_json(r) for s, r in results.items()},
         }
         atomic_write_json(out / "results.json", payload)

@@ -316,6 +316,15 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
         estimate = self.estimate_elevation(query_latent, self.flipped_latent(batch, "query"))
         return estimate.template_log_prior(directions, self.query_elevation_std_scale)
 
+    def evaluation_options(self) -> dict:
+        """The options that decided this module's test figures (:attr:`EVALUATION_HPARAMS`, as
+        in use now; ``bank_dtype`` resolved), written beside them by
+        :class:`~nope_pl.lit.callbacks.ResultsWriter` so that every table says how it was made."""
+        held_as = {"elevation_head": "elevation_head_source", "bank_dtype": "bank_dtype_choice"}
+        options = {name: getattr(self, held_as.get(name, name)) for name in self.EVALUATION_HPARAMS}
+        options["bank_dtype"] = self.resolved_bank_dtype()
+        return {name: list(v) if isinstance(v, tuple) else v for name, v in options.items()}
+
     def resolved_bank_dtype(self) -> str:
         """The bank precision in use: ``bank_dtype``, with ``auto`` resolved for the device the
         module is on (once per device, said in the log; a module moved to another device

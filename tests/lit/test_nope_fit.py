@@ -73,6 +73,12 @@ def test_test_writes_table1_for_each_template_setting(setup):
     assert "top1 acc30" in md and "top5 median" in md and "unseen mean" in md
     assert (tmp_path / "results.csv").read_text().startswith("setting,metric,")
     assert results["bank_dtype"] == "float32"  # test's default: the same tables on every machine
+    # every table says how it was made: the evaluation options, as the module used them
+    options = results["evaluation"]
+    assert set(options) == set(NopeModule.EVALUATION_HPARAMS)
+    assert options["test_template_level"] == 0 and options["two_way"] == 0 and options["bank_dtype"] == "float32"
+    assert options["test_settings"] == ["benchmark", "reference_frame"] and options["elevation_head"] is None
+    assert "Evaluated with: val_template_level" in md and "two_way 0" in md
 
 
 @pytest.mark.parametrize("native, expected", [(True, "bfloat16"), (False, "float32")])
