@@ -10,6 +10,12 @@
    model.json;
 3. the pinned subset (one unseen object per category) that tests/inference/test_shipped.py
    reproduces, recorded in model.json.
+
+``--refigure`` keeps the shipped weights and metadata and redoes 2-3 only, with the evaluation
+config written anew from this script's template: what an evaluation change (e.g. a new default
+ranking) needs, without the training run the weights came from.
+
+    .venv/bin/python scripts/ship_model.py nope_protocol --refigure
 """
 
 from __future__ import annotations
@@ -24,7 +30,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from nope_pl.atomic import atomic_write_json  # noqa: E402
+from nope_pl.atomic import atomic_write_json, atomic_write_text  # noqa: E402
 from nope_pl.inference import shipped  # noqa: E402
 
 EVAL_YAML = """\
@@ -80,29 +86,11 @@ def summary(results: dict) -> dict:
     }
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("name")
-    ap.add_argument("checkpoint", type=Path)
-    ap.add_argument("--recipe", required=True, help="the command that trains it")
-    ap.add_argument("--config", action="append", default=[], help="its config files, in order")
-    ap.add_argument("--notes", default="", help="what a user should know about it")
-    ap.add_argument("--eval-root", default="data/quickstart")
-    ap.add_argument("--elevation-head", default=None,
-                    help="the shipped elevation head the model is paired with (pose uses it)")
-    args = ap.parse_args()
-
-    recipe = {"command": args.recipe, "configs": args.config, "notes": args.notes}
-    eval_yaml = EVAL_YAML.format(name=args.name, root=args.eval_root)
-    out = shipped.export_shipped_model(args.checkpoint, args.name, recipe, eval_yaml,
-                                       hyper_parameter_overrides=(
-                                           {"elevation_head": args.elevation_head}
-                                           if args.elevation_head else None))
-    print(f"exported {out} ({(out / 'weights.safetensors').stat().st_size / 1e6:.2f} MB)")
-
-    py = sys.executable
-    subprocess.run([py, "-m", "nope_pl", "test", "--ckpt_path", args.name], check=True, cwd=ROOT)
-    runs = sorted((ROOT / "runs" / "shipped" / args.name / "test").glob("version_*"),
+def measure(name: str, eval_root: str) -> dict:
+    """Table 1 of the shipped weights by the users' command, and the pinned subset, written
+    beside them (``table1.md``, ``model.json`` figures)."""
+    subprocess.run([sys.executable, "-m", "nope_pl", "test", "--ckpt_path", name], check=True, cwd=ROOT)
+    runs = sorted((ROOT / "runs" / "shipped" / name / "test").glob("version_*"),
                   key=lambda p: p.stat().st_mtime)
     results = json.loads((runs[-1] / "results.json").read_text())
     table = (runs[-1] / "results.md").read_text()
@@ -110,17 +98,51 @@ def main() -> int:
     from nope_pl.inference.shipped import pinned_subset_figures
 
     with tempfile.TemporaryDirectory() as tmp:
-        pinned = pinned_subset_figures(args.name, Path(tmp) / "subset")
-    meta_path = out / "model.json"
+        pinned = pinned_subset_figures(name, Path(tmp) / "subset")
+    meta_path = shipped.shipped_dir(name) / "model.json"
     meta = json.loads(meta_path.read_text())
     meta["figures"] = {"table1": summary(results), "pinned_subset": pinned}
     atomic_write_json(meta_path, meta)
-    (out / "table1.md").write_text(
-        f"# {args.name}: Table 1 of the shipped float16 weights\n\n"
-        f"`python -m nope_pl test --ckpt_path {args.name}` ({args.eval_root}, 337 templates).\n\n"
-        + table
+    atomic_write_text(
+        meta_path.with_name("table1.md"),
+        f"# {name}: Table 1 of the shipped float16 weights\n\n"
+        f"`python -m nope_pl test --ckpt_path {name}` ({eval_root}, 337 templates).\n\n" + table,
     )
-    print(json.dumps(meta["figures"], indent=1))
+    return meta["figures"]
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("name")
+    ap.add_argument("checkpoint", type=Path, nargs="?", help="the run's checkpoint (not with --refigure)")
+    ap.add_argument("--refigure", action="store_true",
+                    help="keep the shipped weights; re-measure Table 1 and the pinned subset only")
+    ap.add_argument("--recipe", help="the command that trains it")
+    ap.add_argument("--config", action="append", default=[], help="its config files, in order")
+    ap.add_argument("--notes", default="", help="what a user should know about it")
+    ap.add_argument("--eval-root", default="data/quickstart")
+    ap.add_argument("--elevation-head", default=None,
+                    help="the shipped elevation head the model is paired with (pose uses it)")
+    args = ap.parse_args()
+
+    eval_yaml = EVAL_YAML.format(name=args.name, root=args.eval_root)
+    if args.refigure:
+        if args.checkpoint is not None or args.recipe or args.config or args.elevation_head:
+            ap.error("--refigure keeps the shipped weights and metadata: no checkpoint, --recipe, "
+                     "--config or --elevation-head")
+        if not shipped.is_shipped(args.name):
+            ap.error(f"--refigure: {args.name} is not a shipped model ({', '.join(shipped.shipped_names())})")
+        atomic_write_text(shipped.shipped_dir(args.name) / "eval.yaml", eval_yaml)
+    else:
+        if args.checkpoint is None or not args.recipe:
+            ap.error("a checkpoint and --recipe are needed to ship a model (or --refigure)")
+        recipe = {"command": args.recipe, "configs": args.config, "notes": args.notes}
+        out = shipped.export_shipped_model(args.checkpoint, args.name, recipe, eval_yaml,
+                                           hyper_parameter_overrides=(
+                                               {"elevation_head": args.elevation_head}
+                                               if args.elevation_head else None))
+        print(f"exported {out} ({(out / 'weights.safetensors').stat().st_size / 1e6:.2f} MB)")
+    print(json.dumps(measure(args.name, args.eval_root), indent=1))
     return 0
 
 
