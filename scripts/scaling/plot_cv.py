@@ -13,7 +13,8 @@ them). For each candidate: the change of held-out top-1 Acc30 against its baseli
 ``--curve CANDIDATE``: the held-out top-1 Acc30 of every validation of the candidate's folds
 and of its baseline's against the step (for a steps factor: where the curve goes), read from the
 folds' ``metrics.csv`` under ``runs/unet_cv/`` and written to ``<candidate>_curve.csv`` (committed:
-``--curve`` redraws from it when ``runs/`` is gone) and ``<candidate>_curve.png``.
+``--curve`` redraws from it when ``runs/`` is gone; a baseline whose runs are gone is read from
+its own committed ``<baseline>_curve.csv``) and ``<candidate>_curve.png``.
 """
 
 from __future__ import annotations
@@ -60,21 +61,32 @@ def fold_curves(recipe: str) -> list[tuple[int, int, float]]:
             if KEY in row]
 
 
+def committed_curve(table: Path) -> list[tuple[str, int, int, float]]:
+    """The rows of a committed ``<candidate>_curve.csv`` (none if it is not there)."""
+    if not table.is_file():
+        return []
+    with table.open() as f:
+        return [(r["recipe"], int(r["fold"]), int(r["step"]), float(r["held_out_top1_acc30"]))
+                for r in csv.DictReader(f)]
+
+
 def plot_curve(candidate: str, records: dict[str, dict]) -> None:
     base = next((b for n, b, _ in candidates(records) if n == candidate), None)
     if base is None:
         raise SystemExit(f"{candidate}: no record with a recorded baseline in {HERE}")
     table = HERE / f"{candidate}_curve.csv"
-    rows = [(name, k, step, acc) for name in (base, candidate) for k, step, acc in fold_curves(name)]
-    if rows:  # from the runs; else the committed table
-        with table.open("w", newline="") as f:
-            w = csv.writer(f)
-            w.writerow(["recipe", "fold", "step", "held_out_top1_acc30"])
-            w.writerows(rows)
-    elif not table.is_file():
+    rows = []
+    for name in (base, candidate):  # from the runs; else from a committed table that has them
+        got = [(name, k, step, acc) for k, step, acc in fold_curves(name)]
+        for committed in (table, HERE / f"{name}_curve.csv"):
+            got = got or [row for row in committed_curve(committed) if row[0] == name]
+        rows += got
+    if not rows:
         raise SystemExit(f"no metrics.csv under runs/unet_cv/ for {candidate} or {base}, and no {table}")
-    with table.open() as f:
-        rows = [(r["recipe"], int(r["fold"]), int(r["step"]), float(r["held_out_top1_acc30"])) for r in csv.DictReader(f)]
+    with table.open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["recipe", "fold", "step", "held_out_top1_acc30"])
+        w.writerows(rows)
     fig, ax = plt.subplots(figsize=(7, 4.2))
     colours = ["tab:blue", "tab:orange", "tab:green", "tab:red"]
     for name, style in ((base, "--"), (candidate, "-")):
