@@ -37,7 +37,7 @@ from pathlib import Path
 import torch
 
 from nope_pl.retrieval.bank import _precision_context
-from nope_pl.runtime import native_bf16_cpu, preferred_bank_dtype
+from nope_pl.runtime import bank_torch_dtype, native_bf16_cpu, preferred_bank_dtype
 
 __all__ = ["PAPER", "main", "run_table"]
 
@@ -146,7 +146,8 @@ def _two_way_rows(device: torch.device, repeats: int, k: int = 40) -> list[dict]
     R_ref = rotation_6d_to_matrix(torch.randn(1, 6, generator=gen))
     R_all = benchmark_templates(R_ref, level=2).R_templates.to(device)  # (1, 337, 3, 3)
     ref, query = (torch.randn(1, *shape, generator=gen).to(device) for _ in range(2))
-    dtype = getattr(torch, preferred_bank_dtype(device))
+    dtype_name = preferred_bank_dtype(device)
+    dtype = bank_torch_dtype(dtype_name)
 
     def two_way():
         backward_distances(unet, ref, query, R_all[:, :k], dtype=dtype)
@@ -156,8 +157,7 @@ def _two_way_rows(device: torch.device, repeats: int, k: int = 40) -> list[dict]
 
     t_two_way, t_bank = _side_by_side(two_way, bank, device, repeats)
     return [_row(f"two-way top-{k} per query, unet_cpu", f"{k} backward passes", t_two_way,
-                 f"the bank of one reference ({R_all.shape[1]} templates)", t_bank, "s",
-                 f"{dtype}".replace("torch.", ""))]
+                 f"the bank of one reference ({R_all.shape[1]} templates)", t_bank, "s", dtype_name)]
 
 
 @torch.inference_mode()
