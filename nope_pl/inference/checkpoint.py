@@ -41,6 +41,12 @@ CLASS_KEY = "nope_pl_class"
 #: cannot make :meth:`Checkpoint.build` import an arbitrary module
 _ALLOWED_PACKAGE = "nope_pl."
 
+#: stored hyperparameters :meth:`Checkpoint.build` leaves at the class's defaults (unless
+#: overridden): ``init_weights`` is where training started (the weights are here), ``two_way``
+#: how ``test`` ranks, not a property of the weights (checkpoints before 2026-12-20 store the
+#: then default 0, not a choice; the CLI's ``test --ckpt_path`` ignores it as well)
+NOT_READ_BACK = ("init_weights", "two_way")
+
 
 @dataclass(frozen=True)
 class Checkpoint:
@@ -103,7 +109,8 @@ class Checkpoint:
         cls = self.module_class(expected)
         accepted = set(inspect.signature(cls.__init__).parameters) - {"self"}
         kwargs = {k: v for k, v in self.hyper_parameters.items() if k in accepted}
-        kwargs.pop("init_weights", None)  # where its training started: the weights are here
+        for name in NOT_READ_BACK:
+            kwargs.pop(name, None)
         kwargs.update(overrides)
         try:
             model = cls(**kwargs)

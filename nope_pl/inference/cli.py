@@ -21,6 +21,7 @@ from nope_pl.inference.images import DEFAULT_MARGIN, InputError
 from nope_pl.inference.inputs import PAIR_COLUMNS, PairSpec, RecordViews, read_pairs
 from nope_pl.inference.nope import NOTHING_KNOWN_SETTING, QUERY_ELEVATION_CHOICES
 from nope_pl.inference.session import TEMPLATE_CHOICES, PoseOptions, PoseSession, option_names
+from nope_pl.retrieval.two_way import DEFAULT_TWO_WAY
 from nope_pl.runtime import BANK_DTYPES
 
 __all__ = ["FLAGS", "build_parser", "main", "options_from_args"]
@@ -193,10 +194,11 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument(
         "--two-way",
         type=int,
-        default=0,
+        default=DEFAULT_TWO_WAY,
         metavar="K",
         help="re-score the K best templates by the reference predicted back from the query "
-        "(K more U-Net passes per query; 0: off, the default); pose.json records it as two_way",
+        f"(K more U-Net passes per query; default {DEFAULT_TWO_WAY}; 0: off, the forward ranking "
+        "alone); pose.json records it as two_way",
     )
     g.add_argument(
         "--no-crop",

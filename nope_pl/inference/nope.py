@@ -36,7 +36,7 @@ from nope_pl.retrieval import (
     resolve_template_setting,
     templates_for,
 )
-from nope_pl.retrieval.two_way import check_two_way, rescore_two_way
+from nope_pl.retrieval.two_way import DEFAULT_TWO_WAY, check_two_way, rescore_two_way
 from nope_pl.runtime import bank_torch_dtype, check_bank_dtype, preferred_bank_dtype
 
 __all__ = ["ESTIMATED_SETTINGS", "NOTHING_KNOWN_SETTING", "NopePoseEstimator", "ReferenceBank"]
@@ -115,7 +115,8 @@ class NopePoseEstimator(ImageFiles):
             ``query_elevation`` in the result.
         two_way: re-score the forward top-``two_way`` templates by the reference predicted back
             from the query (:mod:`nope_pl.retrieval.two_way`; ``two_way`` more U-Net passes
-            per query); 0 off. Reported as ``two_way`` in the result.
+            per query; default :data:`~nope_pl.retrieval.two_way.DEFAULT_TWO_WAY`); 0 off.
+            Reported as ``two_way`` in the result.
     """
 
     def __init__(
@@ -131,7 +132,7 @@ class NopePoseEstimator(ImageFiles):
         bank_dtype: str = "auto",
         exposure_match: bool = False,
         query_elevation: str = "auto",
-        two_way: int = 0,
+        two_way: int = DEFAULT_TWO_WAY,
     ) -> None:
         self.device = torch.device(device)
         try:

@@ -36,7 +36,7 @@ from nope_pl.inference.images import (
 from nope_pl.inference.inputs import PairSpec, RecordViews, read_pose_file, read_record
 from nope_pl.inference.nope import ESTIMATED_SETTINGS, QUERY_ELEVATION_CHOICES
 from nope_pl.retrieval import resolve_template_setting
-from nope_pl.retrieval.two_way import check_two_way
+from nope_pl.retrieval.two_way import DEFAULT_TWO_WAY, check_two_way
 
 __all__ = ["EMBEDDED_IMAGE_SIZE", "PairSpec", "PoseOptions", "PoseSession"]
 
@@ -62,7 +62,7 @@ class PoseOptions:
     brightness before matching), ``query_elevation`` (``auto`` | ``off``: the query's
     estimated elevation weighs the templates when the reference elevation is estimated or given),
     ``two_way`` (the forward top-``two_way`` templates re-scored by the reference predicted back
-    from the query; 0 off). CAD templates: ``cad`` / ``cad_mesh`` (the mesh to render),
+    from the query; 0 off; default :data:`~nope_pl.retrieval.two_way.DEFAULT_TWO_WAY`). CAD templates: ``cad`` / ``cad_mesh`` (the mesh to render),
     ``hemisphere``; ``mesh`` for ``check.png``; ``up_axis`` of mesh files; ``record``
     (``SPLIT_DIR:IDX``, a dataset object: mesh, symmetry, view poses). ``figures``: write
     ``pose.png`` / ``check.png`` beside ``pose.json``.
@@ -81,7 +81,7 @@ class PoseOptions:
     margin: float | None = DEFAULT_MARGIN
     exposure_match: bool = False
     query_elevation: str = "auto"
-    two_way: int = 0
+    two_way: int = DEFAULT_TWO_WAY
     cad: bool = False
     cad_mesh: str | None = None
     mesh: str | None = None

@@ -210,12 +210,15 @@ PINNED_SUBSET = {"objects_per_category": {"unseen": 1}, "image_size": 64, "seed"
                  "template_level": 2, "setting": "benchmark", "split": "unseen"}
 
 
-def pinned_subset_figures(name: str, root: str | Path, workers: int = 1) -> dict[str, Any]:
-    """Table 1 of a shipped model on :data:`PINNED_SUBSET`, rendered into ``root`` if missing.
+def pinned_subset_figures(name: str, root: str | Path, workers: int = 1,
+                          two_way: int | None = None) -> dict[str, Any]:
+    """Table 1 of a shipped model on :data:`PINNED_SUBSET`, rendered into ``root`` if missing,
+    ranked with ``two_way`` (None: ``test``'s default,
+    :data:`~nope_pl.retrieval.two_way.DEFAULT_TWO_WAY`).
 
-    Returns ``{"subset": PINNED_SUBSET, "top1_acc30": {category: %}, "top1_correct30": {category:
-    pairs}, "pairs": {category: pairs}}``: small enough to pin, large enough to catch a model
-    that loads but predicts differently.
+    Returns ``{"subset": {**PINNED_SUBSET, "two_way": ...}, "top1_acc30": {category: %},
+    "top1_correct30": {category: pairs}, "pairs": {category: pairs}}``: small enough to pin,
+    large enough to catch a model that loads but predicts differently.
     """
     import lightning.pytorch as pl
 
@@ -226,8 +229,9 @@ def pinned_subset_figures(name: str, root: str | Path, workers: int = 1) -> dict
 
     spec = PINNED_SUBSET
     root = Path(root)
+    ranking = {} if two_way is None else {"two_way": two_way}
     model = read_checkpoint(name).build(NopeModule, test_template_level=spec["template_level"],
-                                        test_settings=[spec["setting"]], chunk_size=256)
+                                        test_settings=[spec["setting"]], chunk_size=256, **ranking)
     dm = PairDataModule(
         root=str(root), image_size=spec["image_size"], eval_splits=[spec["split"]],
         eval_batch_size=125, serve_images=False,
@@ -243,7 +247,7 @@ def pinned_subset_figures(name: str, root: str | Path, workers: int = 1) -> dict
     cats = sorted(k for k in table if k not in ("overall", "mean"))
     top1 = {c: table[c]["top1"] for c in cats}
     return {
-        "subset": spec,
+        "subset": {**spec, "two_way": model.two_way},
         "top1_acc30": {c: s["acc30"] for c, s in top1.items()},
         "top1_correct30": {c: round(s["acc30"] * s["count"] / 100) for c, s in top1.items()},
         "pairs": {c: s["count"] for c, s in top1.items()},

@@ -29,7 +29,7 @@ from nope_pl.retrieval.estimate import (
     match_pairs,
     match_pairs_marginal,
 )
-from nope_pl.retrieval.two_way import check_two_way, rescore_two_way
+from nope_pl.retrieval.two_way import DEFAULT_TWO_WAY, check_two_way, rescore_two_way
 from nope_pl.runtime import bank_torch_dtype, check_bank_dtype, preferred_bank_dtype
 
 __all__ = ["TEST_SETTINGS", "NopeModule", "TestSetting"]
@@ -83,7 +83,11 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
         temperature: softmax temperature on mean squared latent distances (None: adaptive).
         two_way: re-score each pair's forward top-``two_way`` templates by the reference
             predicted back from the query (:mod:`nope_pl.retrieval.two_way`; ``two_way`` more
-            U-Net passes per pair); 0 off. Every setting, validation and test alike.
+            U-Net passes per pair); 0 off. Every setting of ``test`` and ``predict``
+            (default :data:`~nope_pl.retrieval.two_way.DEFAULT_TWO_WAY`); validation always
+            ranks forward, so the curves of ``fit`` stay comparable between runs (the held-out
+            cross-validation reads them). Not a property of the weights: a checkpoint's stored
+            value is not read back (:meth:`nope_pl.inference.checkpoint.Checkpoint.build`).
         chunk_size: U-Net items per forward pass when predicting template latents.
         bank_dtype: precision of template prediction: float32, float16, bfloat16 or ``auto``
             (bfloat16 where the CPU or GPU the module runs on computes it natively, else float32
@@ -122,7 +126,7 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
         query_elevation_prior: bool = False,
         query_elevation_std_scale: float = 1.0,
         temperature: float | None = None,
-        two_way: int = 0,
+        two_way: int = DEFAULT_TWO_WAY,
         chunk_size: int = 1024,
         bank_dtype: Literal["float32", "float16", "bfloat16", "auto"] = "float32",
         use_latent_cache: bool = True,
@@ -373,6 +377,14 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
         self._bank_memo = (ref_latent, key, result)
         return result
 
+    def ranking_two_way(self) -> int:
+        """The candidates re-scored backwards now: :attr:`two_way` in ``test`` and ``predict``,
+        0 in validation (``fit``'s curves and ``validate`` rank forward)."""
+        trainer = self._trainer
+        if trainer is not None and (trainer.validating or trainer.sanity_checking):
+            return 0
+        return self.two_way
+
     def predict_topk(self, batch: PairBatch, k: int, setting: str) -> PosePrediction:
         ref, query = self.latents(batch)
         banks = self.reference_banks(batch, ref, setting)
@@ -381,12 +393,13 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
         grid = first.bank.directions  # (N, 3) shared, or (U, N, 3): each pair's through inverse
         grid = grid[first.inverse] if grid.dim() == 3 else grid
         prior = self.query_log_prior(batch, query, grid, setting)
-        n = max(k, self.two_way)  # the candidates the two-way scoring checks backwards
+        two_way = self.ranking_two_way()
+        n = max(k, two_way)  # the candidates the two-way scoring checks backwards
         if setting == "reference_frame_marginal":
             result = match_pairs_marginal(*banks, query, n, temperature, log_prior=prior)
         else:
             result = match_pairs(banks, query, n, temperature, log_prior=prior)
-        if self.two_way:
+        if two_way:
             result = rescore_two_way(self.unet, ref, query, result, grid, k, self.chunk_size,
                                      bank_torch_dtype(self.resolved_bank_dtype()))
         return PosePrediction(

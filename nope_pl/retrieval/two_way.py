@@ -17,7 +17,9 @@ i.e. the two likelihoods multiplied, the forward one with its prior if it had on
 for the forward bank); every other template is given the largest backward distance of the
 candidates, so its (already small) probability is never raised. Top-k, the distribution and
 its ambiguity summary are those of ``p2``; ``distances`` stay the forward ones.
-Measured in docs/results.md ("A template scored in both directions").
+Measured in docs/results.md ("A template scored in both directions"). :data:`DEFAULT_TWO_WAY`
+is the project's default for ``test`` and ``pose`` since 2026-12-20, adopted by the held-out
+cross-validation over categories (rule fixed in advance; the unseen categories not consulted).
 """
 
 from __future__ import annotations
@@ -31,7 +33,13 @@ from nope_pl.retrieval.ambiguity import AmbiguityConfig, summarize_ambiguity
 from nope_pl.retrieval.bank import DEFAULT_CHUNK_SIZE, UNetCallable, build_template_bank
 from nope_pl.retrieval.matching import MatchResult, squared_l2_distances
 
-__all__ = ["backward_distances", "check_two_way", "rerank_two_way", "rescore_two_way"]
+__all__ = ["DEFAULT_TWO_WAY", "backward_distances", "check_two_way", "rerank_two_way", "rescore_two_way"]
+
+#: the forward top-K re-scored backwards by ``test`` (NopeModule) and ``pose`` unless told
+#: otherwise: K=40 raised Acc30 on 3 of 4 held-out folds in both the benchmark (+2.25 points)
+#: and the elevation-hint (+2.22) readings, for 40 more U-Net passes per query against 337 for
+#: a reference's bank (docs/results.md, "A template scored in both directions")
+DEFAULT_TWO_WAY = 40
 
 
 def check_two_way(value: int, option: str = "two_way") -> int:

@@ -26,6 +26,9 @@ def _model_and_data_args(p: argparse.ArgumentParser, seed_help: str) -> None:
     p.add_argument("--seed", type=int, default=0, help=seed_help)
     p.add_argument("--batch-size", type=int, default=125, help="pairs per batch (multiple of 25)")
     p.add_argument("--template-level", type=int, default=None, help="NOPE template level (default: the model's test level)")
+    p.add_argument("--two-way", type=int, default=None, metavar="K",
+                   help="NOPE: re-score the forward top-K templates backwards (default: test's, "
+                   "two-way top-40; 0: the forward ranking alone)")
     p.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
     p.add_argument("--out", required=True, help="output directory")
 
@@ -69,12 +72,26 @@ def _load_models(args) -> tuple[dict, dict]:
         model = load_pose_module(ckpt)
         if args.template_level is not None and hasattr(model, "test_template_level"):
             model.test_template_level = args.template_level
+        if args.two_way is not None and hasattr(model, "two_way"):
+            from nope_pl.retrieval.two_way import check_two_way
+
+            try:
+                model.two_way = check_two_way(args.two_way, "--two-way")
+            except ValueError as e:
+                raise SystemExit(str(e)) from None
         name = args.name[i] if args.name else f"{type(model).__name__.removesuffix('Module')} ({Path(ckpt_path).name})"
         models[name] = model
         datamodules[name] = eval_datamodule_for_checkpoint(
             model, ckpt, args.split, args.data_root, args.batch_size, args.device
         )
     return models, datamodules
+
+
+def _evaluation(models: dict) -> dict:
+    """How each model ranked (its :meth:`~nope_pl.lit.nope.NopeModule.evaluation_options`), for
+    the sweep's json: every table says how it was made."""
+    return {name: model.evaluation_options() for name, model in models.items()
+            if hasattr(model, "evaluation_options")}
 
 
 def _degradation(args) -> int:
@@ -104,7 +121,7 @@ def _degradation(args) -> int:
     atomic_write_json(out / "degradation.json", {
         "split": args.split, "seed": args.seed, "checkpoints": args.ckpt,
         "exposure_match": args.exposure_match, "exposure_tolerance": args.exposure_tolerance,
-        "side": args.side,
+        "side": args.side, "evaluation": _evaluation(models),
         "models": {name: {deg: {"acc30": r.category_mean[1].acc_pct[30.0],
                                 "acc15": r.category_mean[1].acc_pct.get(15.0),
                                 "median_deg": r.category_mean[1].median_deg}
@@ -142,7 +159,8 @@ def main(argv: list[str] | None = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     header, rows = result.table()
     atomic_write_json(out / "occlusion.json", {**result.to_json(), "checkpoints": args.ckpt,
-                                               "seed": args.seed, "paper": PAPER_TABLE2})
+                                               "seed": args.seed, "paper": PAPER_TABLE2,
+                                               "evaluation": _evaluation(models)})
     atomic_write_text(out / "occlusion.csv", table_to_csv(header, rows))
     md = (f"## Occlusion sweep ({args.split}, top-1, mean over categories)\n\n"
           f"Acc30 in %, median in degrees; ratio = share of the object's bbox covered.\n\n"

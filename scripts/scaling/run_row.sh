@@ -31,8 +31,10 @@ if [ -z "$RUN" ] || [ ! -f "$RUN/val_summary.md" ]; then
   "$PY" -m nope_pl fit "${CONFIGS[@]}" --ckpt_path last "$@"
   RUN=$(latest "$RUN_DIR")
 fi
+# the forward ranking (two_way 0), as every row since the study began, so the rows compare; the
+# shipped models' Table 1 uses test's default (two-way top-40 since 2026-12-20)
 "$PY" -m nope_pl test "${CONFIGS[@]}" --ckpt_path "$RUN/checkpoints/last.ckpt" \
-  --model.init_args.test_settings '[benchmark]' \
+  --model.init_args.test_settings '[benchmark]' --model.init_args.two_way 0 \
   --trainer.logger '[{class_path: lightning.pytorch.loggers.CSVLogger, init_args: {save_dir: '"$(dirname "$RUN_DIR")"', name: nope_test}}]'
 TEST_RUN=$(latest "$(dirname "$RUN_DIR")/nope_test")
 cp "$TEST_RUN/results.md" "$OUT/${NAME}_table1.md"

@@ -250,7 +250,8 @@ def test_two_way_rescores_the_candidates_and_is_recorded(tiny_ckpt, tiny_dataset
     from nope_pl.retrieval.matching import squared_l2_distances
 
     folder = tiny_dataset / "unseen" / "images" / "000000"
-    plain = NopePoseEstimator.from_checkpoint(tiny_ckpt, level=0, k=6, temperature=0.05, bank_dtype="float32")
+    plain = NopePoseEstimator.from_checkpoint(tiny_ckpt, level=0, k=6, temperature=0.05, bank_dtype="float32",
+                                              two_way=0)
     both = NopePoseEstimator.from_checkpoint(tiny_ckpt, level=0, k=3, temperature=0.05, bank_dtype="float32",
                                              two_way=6)
     ref = plain.load(folder / "000000_ref.png")
@@ -270,3 +271,4 @@ def test_two_way_rescores_the_candidates_and_is_recorded(tiny_ckpt, tiny_dataset
                  str(folder / "000001_query.png"), "--ref-elevation-deg", "30", "--template-level", "0",
                  "--two-way", "4", "--no-figure", "--out", str(out)]) == 0
     assert json.loads((out / "pose.json").read_text())["two_way"] == 4
+    assert NopePoseEstimator.from_checkpoint(tiny_ckpt, level=0).two_way == 40  # pose's default

@@ -36,10 +36,11 @@ def _views(tiny_dataset):
 def test_the_marginal_is_the_given_elevation_banks_weighted_by_hand(tiny_ckpt, tiny_dataset, head):
     """Independent of ``match_pairs_marginal``: each hypothesis's bank is rebuilt through the
     given-elevation path, and the posterior is written out from its distances (the query's
-    own elevation off: it is tested with the plain matcher and in the retrieval tests)."""
+    own elevation off: it is tested with the plain matcher and in the retrieval tests; the
+    forward ranking, as written out here)."""
     est = NopePoseEstimator.from_checkpoint(tiny_ckpt, level=0, k=3, temperature=T,
                                             elevation_head=str(head), bank_dtype="float32",
-                                            query_elevation="off")
+                                            query_elevation="off", two_way=0)
     ref_path, queries = _views(tiny_dataset)
     ref = est.load(ref_path)
     bank = est.reference_bank(ref, estimated_setting="reference_frame_marginal")

@@ -118,6 +118,18 @@ def test_building_from_a_checkpoint_does_not_reread_init_weights(shipped_tiny, t
     assert model.init_weights is None
 
 
+def test_building_from_a_checkpoint_ranks_by_tests_default_not_a_stored_two_way(shipped_tiny):
+    """``two_way`` is how ``test`` ranks, not a property of the weights: the 0 that checkpoints
+    before 2026-12-20 store (the default then) is not read back; an override still is."""
+    from nope_pl.retrieval.two_way import DEFAULT_TWO_WAY
+
+    ckpt = read_checkpoint(shipped_tiny)
+    old = type(ckpt)(ckpt.path, ckpt.class_path, {**ckpt.hyper_parameters, "two_way": 0},
+                     ckpt.datamodule_hyper_parameters, ckpt.state_dict, extra=ckpt.extra)
+    assert old.build(NopeModule).two_way == DEFAULT_TWO_WAY == 40
+    assert old.build(NopeModule, two_way=0).two_way == 0
+
+
 # ------------------------------------------------------------------ the models in the package
 SHIPPED = [name for name in ("nope_protocol", "nope_general") if name in shipped.shipped_names()]
 
@@ -136,14 +148,16 @@ def test_the_shipped_model_loads_by_name_offline(name):
 @pytest.mark.slow
 @pytest.mark.parametrize("name", SHIPPED)
 def test_the_shipped_model_reproduces_its_pinned_table1_subset(name, tmp_path):
-    """One unseen object per category (250 pairs, 337 templates), rendered here.
+    """One unseen object per category (250 pairs, 337 templates), rendered here, ranked as
+    the pinned figures were (their ``two_way``).
 
     The counts of right answers must match the pinned ones; one pair per category may differ,
     for a floating-point near-tie between two templates on another CPU's float32 kernels.
     """
     pinned = json.loads((shipped.shipped_dir(name) / "model.json").read_text())["figures"]["pinned_subset"]
-    got = shipped.pinned_subset_figures(name, tmp_path / "subset")
-    assert got["subset"] == pinned["subset"] and got["pairs"] == pinned["pairs"]
+    subset = {"two_way": 0, **pinned["subset"]}  # figures pinned before 2026-12-20: forward ranking
+    got = shipped.pinned_subset_figures(name, tmp_path / "subset", two_way=subset["two_way"])
+    assert got["subset"] == subset and got["pairs"] == pinned["pairs"]
     for category, correct in pinned["top1_correct30"].items():
         assert abs(got["top1_correct30"][category] - correct) <= 1, category
 

@@ -76,9 +76,9 @@ def test_test_writes_table1_for_each_template_setting(setup):
     # every table says how it was made: the evaluation options, as the module used them
     options = results["evaluation"]
     assert set(options) == set(NopeModule.EVALUATION_HPARAMS)
-    assert options["test_template_level"] == 0 and options["two_way"] == 0 and options["bank_dtype"] == "float32"
+    assert options["test_template_level"] == 0 and options["two_way"] == 40 and options["bank_dtype"] == "float32"
     assert options["test_settings"] == ["benchmark", "reference_frame"] and options["elevation_head"] is None
-    assert "Evaluated with: val_template_level" in md and "two_way 0" in md
+    assert "Evaluated with: val_template_level" in md and "two_way 40" in md  # test's default ranking
 
 
 @pytest.mark.parametrize("native, expected", [(True, "bfloat16"), (False, "float32")])
@@ -169,7 +169,7 @@ def test_query_elevation_prior_weighs_templates_by_the_query_camera_elevation(fa
     from nope_pl.retrieval.matching import resolve_temperature, squared_l2_distances
 
     ae = write_tiny_autoencoder(tmp_path / "ae")
-    kwargs = dict(unet=tiny_unet_config(), encoder=str(ae), test_template_level=0)
+    kwargs = dict(unet=tiny_unet_config(), encoder=str(ae), test_template_level=0, two_way=0)  # forward, by hand
     with pytest.raises(ValueError, match="query_elevation_prior needs elevation_head"):
         NopeModule(**kwargs, query_elevation_prior=True)
     model = NopeModule(**kwargs, test_settings=["benchmark", "reference_frame_estimated"],
@@ -216,10 +216,10 @@ def test_two_way_rescores_the_forward_candidates_by_the_reference_predicted_back
     batch = collate_pairs([dm.eval_dataset("unseen")[i] for i in range(0, 50, 5)])
     model.eval()
     with torch.no_grad():
+        model.two_way = 0
         forward = model.predict_topk(batch, 6, "benchmark")
         model.two_way = 6
         both = model.predict_topk(batch, 3, "benchmark")
-        model.two_way = 0
         B = len(batch)
         R = forward.R_topk  # (B, 6, 3, 3), forward order
         d_fwd = torch.stack([squared_l2_distances(batch.query_latent[i:i + 1],
@@ -234,3 +234,30 @@ def test_two_way_rescores_the_forward_candidates_by_the_reference_predicted_back
     assert (both.scores[:, :-1] >= both.scores[:, 1:]).all()  # ranked by the two-way score
     with pytest.raises(ValueError, match="two_way"):
         NopeModule(unet=tiny_unet_config(), encoder="embedded", two_way=-1)
+
+
+def test_two_way_ranks_test_and_predict_while_validation_stays_forward(setup):
+    """The default (two-way top-40) is ``test``'s and ``predict``'s ranking; validation, in
+    ``fit`` (its sanity check included) and ``validate``, ranks forward, so the curves of runs
+    trained before and after the switch compare."""
+    from types import SimpleNamespace
+
+    from nope_pl.retrieval.two_way import DEFAULT_TWO_WAY
+
+    dm, model, _ = setup
+    dm.setup("test")
+    dm.attach_latents(model.encoder)
+    batch = collate_pairs([dm.eval_dataset("unseen")[i] for i in range(0, 50, 5)])
+    model.eval()
+    assert model.two_way == DEFAULT_TWO_WAY and model.ranking_two_way() == DEFAULT_TWO_WAY  # no trainer
+    with torch.no_grad():
+        model._trainer = SimpleNamespace(validating=False, sanity_checking=False)  # test / predict
+        both = model.predict_topk(batch, 3, "benchmark")
+        for stage in ({"validating": True, "sanity_checking": False}, {"validating": False, "sanity_checking": True}):
+            model._trainer = SimpleNamespace(**stage)
+            assert model.ranking_two_way() == 0
+            in_validation = model.predict_topk(batch, 3, "benchmark")
+        model._trainer, model.two_way = None, 0
+        forward = model.predict_topk(batch, 3, "benchmark")
+    torch.testing.assert_close(in_validation.scores, forward.scores, rtol=0, atol=0)
+    assert not torch.equal(both.scores, forward.scores)  # the two-way scores are another ranking
