@@ -5,7 +5,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 PY="${PY:-.venv/bin/python}"
-ROW=objects500+composites+steps5.2x
+ROW=objects500+composites+steps10.4x
 PROTOCOL_CKPT="runs/scaling/$ROW/nope/version_0/checkpoints/last.ckpt"
 GENERAL_CKPT=runs/nope_general/nope/version_0/checkpoints/last.ckpt
 OUT=docs/results/shipped
@@ -68,7 +68,7 @@ settings_run() {
   done
 }
 
-# 1. nope_protocol: 500 objects / category + 2,000 random composites, 12,600 steps (the recipe
+# 1. nope_protocol: 500 objects / category + 2,000 random composites, 25,200 steps (the recipe
 #    the held-out-category cross-validation adopted, fixed before its test figures were known); the
 #    last checkpoint, no selection on the unseen categories (run_row.sh renders the composites
 #    it trains on).
