@@ -134,11 +134,14 @@ def _bank_row(name: str, R_all, gen, device: torch.device, quick: bool, repeats:
 
 
 @torch.inference_mode()
-def _two_way_rows(device: torch.device, repeats: int, k: int = 40) -> list[dict]:
-    """What two-way scoring adds per query (``k`` backward passes) beside the reference's bank."""
+def _two_way_rows(device: torch.device, repeats: int, k: int | None = None) -> list[dict]:
+    """What two-way scoring adds per query (``k`` backward passes; default ``pose``'s,
+    :data:`~nope_pl.retrieval.two_way.DEFAULT_TWO_WAY`) beside the reference's bank."""
     from nope_pl.geometry.rotations import rotation_6d_to_matrix
     from nope_pl.retrieval.bank import benchmark_templates, build_template_bank
-    from nope_pl.retrieval.two_way import backward_distances
+    from nope_pl.retrieval.two_way import DEFAULT_TWO_WAY, backward_distances
+
+    k = DEFAULT_TWO_WAY if k is None else k
 
     unet, fields = _unet("cpu", device)
     shape = (fields["latent_channels"], fields["latent_size"], fields["latent_size"])
