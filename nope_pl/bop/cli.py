@@ -50,6 +50,9 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--ref-elevation-deg", type=float, default=30.0,
                    help="elevation of the rendered reference view of each object")
     e.add_argument("--template-level", type=int, default=2)
+    e.add_argument("--two-way", type=int, default=None, metavar="K",
+                   help="NOPE: re-score the forward top-K templates backwards (default: pose's, 40; "
+                   "0: the forward ranking alone); results.json records it under options")
     e.add_argument("--device", default="cpu")
     e.add_argument("--no-progress", action="store_true")
     return p
@@ -79,6 +82,7 @@ def _eval(args) -> int:
         min_visib_fract=args.min_visib_fract, obj_ids=_obj_ids(args.obj_ids), max_targets=args.max_targets,
         query_mask=args.query_mask, ref_elevation_deg=args.ref_elevation_deg,
         template_level=args.template_level, device=args.device, detections=args.detections,
+        **({} if args.two_way is None else {"two_way": args.two_way}),
     )
     dataset = BopDataset(args.dataset, args.split)
     targets = args.targets

@@ -94,6 +94,7 @@ def test_the_command_writes_bop_csvs_and_tables(bop_dir, tiny_ckpt, tmp_path):
         assert summary["table"][f"{mode}/t_gt"]["pooled"]["t_err_median_mm"] == pytest.approx(0.0, abs=1e-3)
     md = (out / "results.md").read_text()
     assert "VSD recall" in md and "| prior | from the box |" in md
+    assert summary["options"]["two_way"] == 40  # ranked as pose ranks, and said so
 
 
 def test_bad_arguments_name_themselves(bop_dir, tmp_path, capsys):
@@ -104,6 +105,8 @@ def test_bad_arguments_name_themselves(bop_dir, tmp_path, capsys):
     assert main(["bop", "eval", "--dataset", str(bop_dir), "--out", str(tmp_path), "--obj-ids", "x-3"]) == 2
     assert "--obj-ids" in capsys.readouterr().err
     assert main(["bop", "eval", "--dataset", str(tmp_path / "nope"), "--out", str(tmp_path)]) == 2
+    assert main(["bop", "eval", "--dataset", str(bop_dir), "--out", str(tmp_path), "--two-way", "-1"]) == 2
+    assert "--two-way -1" in capsys.readouterr().err
 
 
 def test_detections_replace_the_true_boxes_and_a_missing_one_is_a_miss(bop_dir, tiny_ckpt, tmp_path):

@@ -72,6 +72,12 @@ def test_sweep_degradation_end_to_end(tiny_ckpt, tiny_dataset, tmp_path):
     assert all(0 <= v["acc30"] <= 100 for v in data["models"]["tiny"].values())
     assert (out / "degradation.png").stat().st_size > 0
     assert "mask_fringe" in (out / "degradation.md").read_text()
+    assert data["evaluation"]["tiny"]["two_way"] == 40  # test's ranking, said in the file
+    forward = tmp_path / "forward"
+    assert main(["sweep", "degradation", "--ckpt", str(tiny_ckpt), "--name", "tiny", "--data-root",
+                 str(tiny_dataset), "--template-level", "0", "--degradations", "jpeg_q20", "--two-way", "0",
+                 "--out", str(forward)]) == 0
+    assert json.loads((forward / "degradation.json").read_text())["evaluation"]["tiny"]["two_way"] == 0
 
 
 @pytest.mark.parametrize("name", ["underexposed", "roll_8deg", "mask_fringe"])
