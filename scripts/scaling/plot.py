@@ -35,13 +35,15 @@ ROWS = {
     "objects500+hardpairs": "training objects 40 -> 500, pairs >= 120 deg twice",
     "objects500+composites+steps2.6x": "training objects 40 -> 500, + 2,000 composites, steps x2.6",
     "objects500+composites+steps5.2x": "training objects 40 -> 500, + 2,000 composites, steps x5.2",
+    "objects500+composites+steps10.4x": "training objects 40 -> 500, + 2,000 composites, steps x10.4",
 }
 #: rows that add data of another kind than more rendered objects: a marker of their own, off
 #: the objects and steps curves
 EXTRA_DATA_ROWS = {"objects500+mirrored": "+ mirrored objects",
                    "objects500+hardpairs": "hard pairs twice",
                    "objects500+composites+steps2.6x": "+ 2,000 composites, 6,300 steps",
-                   "objects500+composites+steps5.2x": "+ 2,000 composites, 12,600 steps"}
+                   "objects500+composites+steps5.2x": "+ 2,000 composites, 12,600 steps",
+                   "objects500+composites+steps10.4x": "+ 2,000 composites, 25,200 steps"}
 #: validations whose metrics.csv rows were lost, recovered elsewhere: steps2x (a second process
 #: started on the run by a script error reset the file at step 3,875) from its best.ckpt
 #: callback state; steps4x (every resume reset the file, fixed since: MetricsHistory) from the
