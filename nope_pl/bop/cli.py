@@ -13,6 +13,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from nope_pl.retrieval.two_way import DEFAULT_TWO_WAY
+
 __all__ = ["main"]
 
 
@@ -51,7 +53,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="elevation of the rendered reference view of each object")
     e.add_argument("--template-level", type=int, default=2)
     e.add_argument("--two-way", type=int, default=None, metavar="K",
-                   help="NOPE: re-score the forward top-K templates backwards (default: pose's, 40; "
+                   help=f"NOPE: re-score the forward top-K templates backwards (default: pose's, {DEFAULT_TWO_WAY}; "
                    "0: the forward ranking alone); results.json records it under options")
     e.add_argument("--device", default="cpu")
     e.add_argument("--no-progress", action="store_true")

@@ -13,6 +13,8 @@ from pathlib import Path
 
 import torch
 
+from nope_pl.retrieval.two_way import DEFAULT_TWO_WAY, check_two_way
+
 __all__ = ["main"]
 
 
@@ -28,7 +30,7 @@ def _model_and_data_args(p: argparse.ArgumentParser, seed_help: str) -> None:
     p.add_argument("--template-level", type=int, default=None, help="NOPE template level (default: the model's test level)")
     p.add_argument("--two-way", type=int, default=None, metavar="K",
                    help="NOPE: re-score the forward top-K templates backwards (default: test's, "
-                   "two-way top-40; 0: the forward ranking alone)")
+                   f"two-way top-{DEFAULT_TWO_WAY}; 0: the forward ranking alone)")
     p.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
     p.add_argument("--out", required=True, help="output directory")
 
@@ -73,8 +75,6 @@ def _load_models(args) -> tuple[dict, dict]:
         if args.template_level is not None and hasattr(model, "test_template_level"):
             model.test_template_level = args.template_level
         if args.two_way is not None and hasattr(model, "two_way"):
-            from nope_pl.retrieval.two_way import check_two_way
-
             try:
                 model.two_way = check_two_way(args.two_way, "--two-way")
             except ValueError as e:
