@@ -36,6 +36,7 @@ ROWS = {
     "objects500+composites+steps2.6x": "training objects 40 -> 500, + 2,000 composites, steps x2.6",
     "objects500+composites+steps5.2x": "training objects 40 -> 500, + 2,000 composites, steps x5.2",
     "objects500+composites+steps10.4x": "training objects 40 -> 500, + 2,000 composites, steps x10.4",
+    "objects500+composites+steps20.8x": "training objects 40 -> 500, + 2,000 composites, steps x20.8",
 }
 #: rows that add data of another kind than more rendered objects: a marker of their own, off
 #: the objects and steps curves
@@ -43,7 +44,8 @@ EXTRA_DATA_ROWS = {"objects500+mirrored": "+ mirrored objects",
                    "objects500+hardpairs": "hard pairs twice",
                    "objects500+composites+steps2.6x": "+ 2,000 composites, 6,300 steps",
                    "objects500+composites+steps5.2x": "+ 2,000 composites, 12,600 steps",
-                   "objects500+composites+steps10.4x": "+ 2,000 composites, 25,200 steps"}
+                   "objects500+composites+steps10.4x": "+ 2,000 composites, 25,200 steps",
+                   "objects500+composites+steps20.8x": "+ 2,000 composites, 50,400 steps"}
 #: validations whose metrics.csv rows were lost, recovered elsewhere: steps2x (a second process
 #: started on the run by a script error reset the file at step 3,875) from its best.ckpt
 #: callback state; steps4x (every resume reset the file, fixed since: MetricsHistory) from the
@@ -127,25 +129,32 @@ def main() -> None:
         pts = [(int(r["step"]) + 1, float(r["val/acc30"])) for r in csv.DictReader(log.open())
                if r.get("val/acc30")]
         pts = sorted(set(pts) | set(RECOVERED_VAL.get(name, {}).items()))
-        ax.plot(*zip(*pts, strict=True), marker="o",
-                label=f"{objects} objects/category" + (f", {steps:,} steps" if steps != 2400 else "")
-                + (f" {EXTRA_DATA_ROWS[name]}" if name in EXTRA_DATA_ROWS else ""))
+        extra = (f" {EXTRA_DATA_ROWS[name]}" if name in EXTRA_DATA_ROWS  # names its steps if not 2,400
+                 else f", {steps:,} steps" if steps != 2400 else "")
+        ax.plot(*zip(*pts, strict=True), marker="o", label=f"{objects} objects/category{extra}")
     ax.set(xlabel="training step", ylabel="unseen top-1 Acc30 (%), 25 templates",
            title="validation Acc30 vs steps")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(HERE / "acc_vs_steps.png", dpi=110)
-    # Table 1 (337 templates) against the steps, the 500-objects rows: the steps curve itself
-    fig, ax = plt.subplots(figsize=(6, 4))
-    five = sorted((r for r in rows if r[1] == 500 and r[0] not in EXTRA_DATA_ROWS), key=lambda r: r[2])
-    for key, label in (("unseen_top1", "unseen top-1"), ("unseen_top5", "unseen top-5"),
-                       ("novel_top1", "novel instances top-1")):
-        ax.plot([r[2] for r in five], [r[4][key] for r in five], marker="o", label=label)
+    # Table 1 (337 templates) against the steps, the 500-objects rows: the steps curves
+    # themselves, the 13 categories alone (solid) and with the 2,000 composites (dashed)
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    series = {"": sorted((r for r in rows if r[1] == 500 and r[0] not in EXTRA_DATA_ROWS),
+                         key=lambda r: r[2]),
+              " (+ composites)": sorted((r for r in rows if "+composites+" in r[0]), key=lambda r: r[2])}
+    ticks = sorted({r[2] for rs in series.values() for r in rs})
+    for key, label, color in (("unseen_top1", "unseen top-1", "C0"), ("unseen_top5", "unseen top-5", "C1"),
+                              ("novel_top1", "novel instances top-1", "C2")):
+        for (suffix, rs), ls in zip(series.items(), ("-", "--"), strict=True):
+            if rs:
+                ax.plot([r[2] for r in rs], [r[4][key] for r in rs], marker="o", ls=ls, color=color,
+                        label=label + suffix)
     ax.axhline(59.8, ls="--", color="grey", label="paper unseen top-1 (59.8)")
     ax.set(xscale="log", xlabel="training steps (500 objects/category, batch 64)",
            ylabel="Acc30 (%), Table 1, 337 templates", title="Table 1 vs training steps")
-    ax.set_xticks([r[2] for r in five], [f"{r[2]:,}" for r in five])
+    ax.set_xticks(ticks, [f"{t:,}" for t in ticks], rotation=30)
     ax.minorticks_off()
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
