@@ -115,28 +115,30 @@ if [ ! -f nope_pl/assets/models/nope_general/table1.md ]; then
     --notes "For users: all 23 procedural categories; its 'unseen' figures are NEW INSTANCES of categories it trained on, not new categories."
 fi
 
-# 3. Real-photo degradations of the query, both shipped models, the same evaluation pairs.
+# The figures, the most asked-for first (a session may end before the last).
+# 3. Table 2 (occlusion) of both models, the paper's protocol.
+[ -f "$OUT/occlusion/occlusion.json" ] || "$PY" -m nope_pl sweep occlusion \
+  --ckpt nope_protocol --name nope_protocol --ckpt nope_general --name nope_general \
+  --data-root data/quickstart --out "$OUT/occlusion"
+# 4. Nothing known of the reference, the query's own elevation as evidence
+#    (query_elevation_prior; pose's default with nothing known since 2026-12-17): the true
+#    elevation (hint) and the estimated one, both shipped models.
+settings_run settings_query_prior '[reference_frame_hint, reference_frame_estimated]' \
+  --model.init_args.query_elevation_prior true
+# 5. What `pose` does with nothing known (its default since 2026-12-17): the marginal with the
+#    query's elevation as evidence; beside 4's hint row (like for like).
+settings_run marginal_query_prior '[reference_frame_marginal]' --model.init_args.query_elevation_prior true
+# 6. Real-photo degradations of the query, both shipped models, the same evaluation pairs.
 [ -f "$OUT/degradation/degradation.json" ] || "$PY" -m nope_pl sweep degradation \
   --ckpt nope_protocol --name nope_protocol --ckpt nope_general --name nope_general \
   --data-root data/quickstart --out "$OUT/degradation"
 
-# 4. Nothing known of the reference: elevation hint (true) vs estimated, both shipped models.
+# 7. Nothing known of the reference, without the query's elevation: hint vs estimated.
 settings_run settings '[reference_frame_hint, reference_frame_estimated]'
-# 4b. The same with the query's own elevation as evidence (query_elevation_prior; pose's
-#     default with nothing known since 2026-12-17): hint + estimated, both shipped models.
-settings_run settings_query_prior '[reference_frame_hint, reference_frame_estimated]' \
-  --model.init_args.query_elevation_prior true
-# 5. What `pose` does with nothing known (its default since 2026-12-17): the marginal with the
-#    query's elevation as evidence; beside 4b's hint row (like for like).
-settings_run marginal_query_prior '[reference_frame_marginal]' --model.init_args.query_elevation_prior true
-# 5b. The same marginal without the query's elevation (three hypotheses).
+# 7b. pose's marginal without the query's elevation (three hypotheses).
 settings_run marginal '[reference_frame_marginal]'
-# 5c. The full sphere around the reference camera with no elevation head (642 templates): the
+# 7c. The full sphere around the reference camera with no elevation head (642 templates): the
 #     template-settings comparison's "nothing known, no head" row (the setting reads no head).
 settings_run reference_frame '[reference_frame]'
 
-# 6. Table 2 (occlusion) of both models, the paper's protocol.
-[ -f "$OUT/occlusion/occlusion.json" ] || "$PY" -m nope_pl sweep occlusion \
-  --ckpt nope_protocol --name nope_protocol --ckpt nope_general --name nope_general \
-  --data-root data/quickstart --out "$OUT/occlusion"
 echo "shipped models and their figures: nope_pl/assets/models/, $OUT/"
