@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The shipped models, from their recipes to the figures beside them (docs/results.md, "Shipped
 # models"). Each step is skipped when its output exists, so an interrupted run resumes.
-#   bash scripts/shipped/make_models.sh          # ~1.5 h on a 2-core CPU after the scaling row
+#   bash scripts/shipped/make_models.sh   # ~4 h on a 2-core CPU after the scaling row (two-way ranking)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 PY="${PY:-.venv/bin/python}"
@@ -133,12 +133,12 @@ settings_run marginal_query_prior '[reference_frame_marginal]' --model.init_args
   --ckpt nope_protocol --name nope_protocol --ckpt nope_general --name nope_general \
   --data-root data/quickstart --out "$OUT/degradation"
 
-# 7. Nothing known of the reference, without the query's elevation: hint vs estimated.
-settings_run settings '[reference_frame_hint, reference_frame_estimated]'
-# 7b. pose's marginal without the query's elevation (three hypotheses).
-settings_run marginal '[reference_frame_marginal]'
-# 7c. The full sphere around the reference camera with no elevation head (642 templates): the
-#     template-settings comparison's "nothing known, no head" row (the setting reads no head).
+# 7. The full sphere around the reference camera with no elevation head (642 templates): the
+#    template-settings comparison's "nothing known, no head" row (the setting reads no head).
 settings_run reference_frame '[reference_frame]'
 
+# 8. Nothing known of the reference, without the query's elevation: hint vs estimated.
+settings_run settings '[reference_frame_hint, reference_frame_estimated]'
+# 8b. pose's marginal without the query's elevation (three hypotheses).
+settings_run marginal '[reference_frame_marginal]'
 echo "shipped models and their figures: nope_pl/assets/models/, $OUT/"
