@@ -68,6 +68,14 @@ settings_run() {
   done
 }
 
+# A sweep of both shipped models on the same evaluation pairs, unless its figures exist:
+# shipped_sweep KIND -> $OUT/KIND/KIND.json (and .md, .csv, .png)
+shipped_sweep() {
+  [ -f "$OUT/$1/$1.json" ] || "$PY" -m nope_pl sweep "$1" \
+    --ckpt nope_protocol --name nope_protocol --ckpt nope_general --name nope_general \
+    --data-root data/quickstart --out "$OUT/$1"
+}
+
 # 1. nope_protocol: 500 objects / category + 2,000 random composites, 25,200 steps (the recipe
 #    the held-out-category cross-validation adopted, fixed before its test figures were known); the
 #    last checkpoint, no selection on the unseen categories (run_row.sh renders the composites
@@ -117,9 +125,7 @@ fi
 
 # The figures, the most asked-for first (a session may end before the last).
 # 3. Table 2 (occlusion) of both models, the paper's protocol.
-[ -f "$OUT/occlusion/occlusion.json" ] || "$PY" -m nope_pl sweep occlusion \
-  --ckpt nope_protocol --name nope_protocol --ckpt nope_general --name nope_general \
-  --data-root data/quickstart --out "$OUT/occlusion"
+shipped_sweep occlusion
 # 4. Nothing known of the reference, the query's own elevation as evidence
 #    (query_elevation_prior; pose's default with nothing known since 2026-12-17): the true
 #    elevation (hint) and the estimated one, both shipped models.
@@ -129,9 +135,7 @@ settings_run settings_query_prior '[reference_frame_hint, reference_frame_estima
 #    query's elevation as evidence; beside 4's hint row (like for like).
 settings_run marginal_query_prior '[reference_frame_marginal]' --model.init_args.query_elevation_prior true
 # 6. Real-photo degradations of the query, both shipped models, the same evaluation pairs.
-[ -f "$OUT/degradation/degradation.json" ] || "$PY" -m nope_pl sweep degradation \
-  --ckpt nope_protocol --name nope_protocol --ckpt nope_general --name nope_general \
-  --data-root data/quickstart --out "$OUT/degradation"
+shipped_sweep degradation
 
 # 7. The full sphere around the reference camera with no elevation head (642 templates): the
 #    template-settings comparison's "nothing known, no head" row (the setting reads no head).
