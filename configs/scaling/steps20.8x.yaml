@@ -3,7 +3,8 @@
 # (50,400 instead of 25,200; the cosine schedule stretched to match): the next point of the
 # steps curve with the composites, each doubling of which has so far raised the held-out
 # categories, the novel instances and the unseen categories alike. Composed after the data
-# overlays; about 5.6 h on a 2-core CPU, resumable (run it across sessions):
+# overlays; about 4 h on an idle 2-core CPU (3.5 steps/s at its start, 2026-12-21),
+# resumable (run it across sessions):
 #   bash scripts/scaling/run_row.sh objects500+composites+steps20.8x
 trainer:
   max_steps: 50400
