@@ -14,6 +14,7 @@ from __future__ import annotations
 import csv
 import json
 import subprocess
+from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib
@@ -38,14 +39,11 @@ ROWS = {
     "objects500+composites+steps10.4x": "training objects 40 -> 500, + 2,000 composites, steps x10.4",
     "objects500+composites+steps20.8x": "training objects 40 -> 500, + 2,000 composites, steps x20.8",
 }
-#: rows that add data of another kind than more rendered objects: a marker of their own, off
-#: the objects and steps curves
+#: rows that add data of another kind than more rendered objects, beyond what their configs
+#: say (a row whose configs add `data.extra_train_roots` is one by its configs, labelled by
+#: them): a marker of their own, off the objects and steps curves
 EXTRA_DATA_ROWS = {"objects500+mirrored": "+ mirrored objects",
-                   "objects500+hardpairs": "hard pairs twice",
-                   "objects500+composites+steps2.6x": "+ 2,000 composites, 6,300 steps",
-                   "objects500+composites+steps5.2x": "+ 2,000 composites, 12,600 steps",
-                   "objects500+composites+steps10.4x": "+ 2,000 composites, 25,200 steps",
-                   "objects500+composites+steps20.8x": "+ 2,000 composites, 50,400 steps"}
+                   "objects500+hardpairs": "hard pairs twice"}
 #: validations whose metrics.csv rows were lost, recovered elsewhere: steps2x (a second process
 #: started on the run by a script error reset the file at step 3,875) from its best.ckpt
 #: callback state; steps4x (every resume reset the file, fixed since: MetricsHistory) from the
@@ -53,8 +51,28 @@ EXTRA_DATA_ROWS = {"objects500+mirrored": "+ mirrored objects",
 RECOVERED_VAL = {"objects500+steps2x": {1600: 33.12}, "objects500+steps4x": {3200: 34.2, 6400: 32.5}}
 
 
-def row_facts(name: str) -> tuple[int, int]:
-    """(training objects per category, training steps) of a row, from its composed configs."""
+@dataclass(frozen=True)
+class RowFacts:
+    """What a row trains on, read from its composed configs (their one owner)."""
+
+    objects: int  # training objects per category
+    steps: int
+    extra_roots: tuple[str, ...]  # data.extra_train_roots: other shape families
+
+    def extra_label(self, name: str) -> str | None:
+        """The label of a row off the objects and steps curves (None: on them)."""
+        if name in EXTRA_DATA_ROWS:
+            return EXTRA_DATA_ROWS[name]
+        if self.extra_roots:
+            # data/<family>_train, the folder scripts/scaling/rows.sh renders a family into
+            families = ", ".join(Path(r).name.removesuffix("_train") for r in self.extra_roots)
+            return f"+ {families} shapes, {self.steps:,} steps"
+        return None
+
+
+def row_facts(name: str) -> RowFacts:
+    """A row's :class:`RowFacts`, from its composed configs (the last value of a key wins, as
+    in fit)."""
     import yaml
 
     from nope_pl.lit.cli import expand_config_defaults
@@ -62,21 +80,36 @@ def row_facts(name: str) -> tuple[int, int]:
     out = subprocess.run(["bash", "-c", 'source scripts/scaling/rows.sh && row_configs "$1" '
                           '&& printf "%s\\n" "${ROW_CONFIGS[@]}"', "_", name],
                          cwd=REPO, check=True, capture_output=True, text=True).stdout.split()
-    facts: dict[str, int] = {}
+    facts: dict = {"extra_roots": ()}
     args = expand_config_defaults(out)
     for flag, path in zip(args, args[1:], strict=False):
         if flag != "--config":
             continue
         cfg = yaml.safe_load((REPO / path).read_text()) or {}
+        data = ((cfg.get("data") or {}).get("init_args") or {})
         steps = (cfg.get("trainer") or {}).get("max_steps")
-        train = ((((cfg.get("data") or {}).get("init_args") or {}).get("render") or {})
-                 .get("objects_per_category") or {}).get("train")
+        train = ((data.get("render") or {}).get("objects_per_category") or {}).get("train")
+        roots = data.get("extra_train_roots")
         facts.update({k: v for k, v in (("steps", steps), ("objects", train)) if v is not None})
-    return facts["objects"], facts["steps"]
+        if roots is not None:
+            facts["extra_roots"] = tuple(roots)
+    return RowFacts(**facts)
 
 
 def _mean(table: dict, split: str, k: str, what: str) -> float:
     return table["settings"]["benchmark"][split]["mean"][k][what]
+
+
+@dataclass(frozen=True)
+class Row:
+    name: str
+    change: str
+    facts: RowFacts
+    m: dict[str, float]  # Table 1 figures
+
+    @property
+    def extra(self) -> str | None:
+        return self.facts.extra_label(self.name)
 
 
 def main() -> None:
@@ -85,9 +118,8 @@ def main() -> None:
         path = HERE / f"{name}_table1.json"
         if not path.is_file():
             continue
-        objects, steps = row_facts(name)
         t = json.loads(path.read_text())
-        rows.append((name, objects, steps, change, {
+        rows.append(Row(name, change, row_facts(name), {
             "unseen_top1": _mean(t, "unseen", "top1", "acc30"),
             "unseen_top3": _mean(t, "unseen", "top3", "acc30"),
             "unseen_top5": _mean(t, "unseen", "top5", "acc30"),
@@ -96,42 +128,43 @@ def main() -> None:
         }))
     print("| row | objects/category | steps | change | unseen top-1 | top-3 | top-5 | top-1 median | novel top-1 |")
     print("|---|---|---|---|---|---|---|---|---|")
-    for name, objects, steps, change, m in rows:
-        print(f"| {name} | {objects} | {steps} | {change} | {m['unseen_top1']:.1f} | {m['unseen_top3']:.1f} | "
-              f"{m['unseen_top5']:.1f} | {m['unseen_median']:.1f} | {m['novel_top1']:.1f} |")
+    for r in rows:
+        m = r.m
+        print(f"| {r.name} | {r.facts.objects} | {r.facts.steps} | {r.change} | {m['unseen_top1']:.1f} | "
+              f"{m['unseen_top3']:.1f} | {m['unseen_top5']:.1f} | {m['unseen_median']:.1f} | {m['novel_top1']:.1f} |")
 
     fig, ax = plt.subplots(figsize=(9, 4))
-    same_steps = [r for r in rows if r[2] == 2400 and r[0] not in EXTRA_DATA_ROWS]
-    xs = [r[1] for r in same_steps]
+    same_steps = [r for r in rows if r.facts.steps == 2400 and r.extra is None]
+    xs = [r.facts.objects for r in same_steps]
+    other_data = [r for r in rows if r.facts.steps == 2400 and r.extra is not None]
     for key, label in (("unseen_top1", "unseen top-1"), ("unseen_top5", "unseen top-5"),
                        ("novel_top1", "novel instances top-1")):
-        line, = ax.plot(xs, [r[4][key] for r in same_steps], marker="o", label=label)
-        for r in rows:
-            if r[0] in EXTRA_DATA_ROWS:  # other data at the same count: a triangle
-                ax.plot([r[1]], [r[4][key]], marker="^", mfc="none", color=line.get_color(),
-                        label=f"{label}, {EXTRA_DATA_ROWS[r[0]]}")
-            elif r[2] != 2400:  # the same data, longer: an open marker of the same colour
-                ax.plot([r[1]], [r[4][key]], marker="s", mfc="none", color=line.get_color(),
-                        label=f"{label}, {r[2]:,} steps")
+        line, = ax.plot(xs, [r.m[key] for r in same_steps], marker="o", label=label)
+        for r, marker in zip(other_data, "^vD<>", strict=False):  # other data, same steps
+            ax.plot([r.facts.objects], [r.m[key]], marker=marker, mfc="none", ls="none",
+                    color=line.get_color(), label=f"{label}, {r.extra}")
     ax.axhline(59.8, ls="--", color="grey", label="paper unseen top-1 (59.8)")
     ax.set(xscale="log", xlabel="training objects per category (13 categories)",
-           ylabel="Acc30 (%), 337 templates", title="Acc30 vs training objects (lines: 2,400 steps)")
+           ylabel="Acc30 (%), 337 templates",
+           title="Acc30 vs training objects, 2,400 steps\n(longer runs: table1_vs_steps.png)")
+    ax.set_xticks(sorted(set(xs)), [str(x) for x in sorted(set(xs))])
+    ax.minorticks_off()
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.01, 0.5))
     fig.tight_layout()
     fig.savefig(HERE / "acc_vs_objects.png", dpi=110)
 
     fig, ax = plt.subplots(figsize=(6, 4))
-    for name, objects, steps, *_ in rows:
-        log = HERE / f"{name}_metrics.csv"
+    for r in rows:
+        log = HERE / f"{r.name}_metrics.csv"
         if not log.is_file():
             continue
-        pts = [(int(r["step"]) + 1, float(r["val/acc30"])) for r in csv.DictReader(log.open())
-               if r.get("val/acc30")]
-        pts = sorted(set(pts) | set(RECOVERED_VAL.get(name, {}).items()))
-        extra = (f" {EXTRA_DATA_ROWS[name]}" if name in EXTRA_DATA_ROWS  # names its steps if not 2,400
-                 else f", {steps:,} steps" if steps != 2400 else "")
-        ax.plot(*zip(*pts, strict=True), marker="o", label=f"{objects} objects/category{extra}")
+        pts = [(int(x["step"]) + 1, float(x["val/acc30"])) for x in csv.DictReader(log.open())
+               if x.get("val/acc30")]
+        pts = sorted(set(pts) | set(RECOVERED_VAL.get(r.name, {}).items()))
+        extra = (f" {r.extra}" if r.extra is not None  # names its steps if not 2,400
+                 else f", {r.facts.steps:,} steps" if r.facts.steps != 2400 else "")
+        ax.plot(*zip(*pts, strict=True), marker="o", label=f"{r.facts.objects} objects/category{extra}")
     ax.set(xlabel="training step", ylabel="unseen top-1 Acc30 (%), 25 templates",
            title="validation Acc30 vs steps")
     ax.grid(alpha=0.3)
@@ -141,16 +174,17 @@ def main() -> None:
     # Table 1 (337 templates) against the steps, the 500-objects rows: the steps curves
     # themselves, the 13 categories alone (solid) and with the 2,000 composites (dashed)
     fig, ax = plt.subplots(figsize=(7, 4.5))
-    series = {"": sorted((r for r in rows if r[1] == 500 and r[0] not in EXTRA_DATA_ROWS),
-                         key=lambda r: r[2]),
-              " (+ composites)": sorted((r for r in rows if "+composites+" in r[0]), key=lambda r: r[2])}
-    ticks = sorted({r[2] for rs in series.values() for r in rs})
+    by_steps = sorted((r for r in rows if r.facts.objects == 500), key=lambda r: r.facts.steps)
+    series = {"": [r for r in by_steps if r.extra is None],
+              " (+ composites)": [r for r in by_steps if r.name not in EXTRA_DATA_ROWS
+                                  and r.facts.extra_roots == ("data/composite_train",)]}
+    ticks = sorted({r.facts.steps for rs in series.values() for r in rs})
     for key, label, color in (("unseen_top1", "unseen top-1", "C0"), ("unseen_top5", "unseen top-5", "C1"),
                               ("novel_top1", "novel instances top-1", "C2")):
         for (suffix, rs), ls in zip(series.items(), ("-", "--"), strict=True):
             if rs:
-                ax.plot([r[2] for r in rs], [r[4][key] for r in rs], marker="o", ls=ls, color=color,
-                        label=label + suffix)
+                ax.plot([r.facts.steps for r in rs], [r.m[key] for r in rs], marker="o", ls=ls,
+                        color=color, label=label + suffix)
     ax.axhline(59.8, ls="--", color="grey", label="paper unseen top-1 (59.8)")
     ax.set(xscale="log", xlabel="training steps (500 objects/category, batch 64)",
            ylabel="Acc30 (%), Table 1, 337 templates", title="Table 1 vs training steps")
