@@ -145,4 +145,15 @@ settings_run reference_frame '[reference_frame]'
 settings_run settings '[reference_frame_hint, reference_frame_estimated]'
 # 8b. pose's marginal without the query's elevation (three hypotheses).
 settings_run marginal '[reference_frame_marginal]'
+# 9. nope_protocol on the cluttered synthetic BOP set (docs/bop.md): the paper's box crop and the
+#    true visible mask; the ranking pose uses. The CAD-template and prior rows do not use the
+#    U-Net: the same figures for every weights (a check that the scenes are the same).
+"$PY" -m nope_pl bop render --out data/bop_synthetic --scenes 10 --images-per-scene 4
+for crop in box visib; do  # the tables beside the weights; the BOP results CSVs stay in runs/
+  [ -f "$OUT/bop_synthetic_$crop.json" ] && continue
+  "$PY" -m nope_pl bop eval --dataset data/bop_synthetic --ckpt nope_protocol --query-mask "$crop" \
+    --out "runs/bop/shipped_$crop"
+  cp "runs/bop/shipped_$crop/results.md" "$OUT/bop_synthetic_$crop.md"
+  cp "runs/bop/shipped_$crop/results.json" "$OUT/bop_synthetic_$crop.json"
+done
 echo "shipped models and their figures: nope_pl/assets/models/, $OUT/"
