@@ -12,13 +12,13 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor
 
-from nope_pl.retrieval.ambiguity import summarize_ambiguity
 from nope_pl.retrieval.bank import TemplateBank, TemplateSet, UNetCallable, build_template_bank
 from nope_pl.retrieval.matching import (
     MatchResult,
     Temperature,
     gather_results,
     match,
+    ranked_fields,
     resolve_temperature,
     squared_l2_distances,
 )
@@ -170,7 +170,6 @@ def match_pairs_marginal(
     joint = torch.log_softmax(logits.reshape(B, H * N), -1)
     joint = joint.view(B, H, N)
     log_prob = torch.logsumexp(joint, dim=1)  # (B, N) the hypothesis marginalised out
-    prob = log_prob.exp()
     K = min(k, N)
     topk_idx = log_prob.topk(K, dim=-1).indices
     best_h = joint.argmax(dim=1)  # (B, N) most probable hypothesis of each direction
@@ -179,14 +178,8 @@ def match_pairs_marginal(
     topk_R = R_directions[rows, topk_idx]  # (B, K, 3, 3)
     return MarginalMatchResult(
         distances=distances.gather(1, best_h[:, None]).squeeze(1),  # of each direction's best h
-        log_prob=log_prob,
-        prob=prob,
         temperature=T,
-        topk_idx=topk_idx,
-        topk_R=topk_R,
-        topk_scores=prob.gather(1, topk_idx),
-        R_pred=topk_R[:, 0],
-        ambiguity=summarize_ambiguity(prob, hypotheses[0].bank.directions, log_prob=log_prob),
+        **ranked_fields(log_prob, topk_idx, topk_R, hypotheses[0].bank.directions),
         R_directions=R_directions,
         best_hypothesis=best_h,
         hypothesis_prob=torch.logsumexp(joint, dim=2).exp(),

@@ -31,6 +31,7 @@ from nope_pl.retrieval.ambiguity import AmbiguityConfig, AmbiguitySummary, summa
 from nope_pl.retrieval.bank import TemplateBank
 
 __all__ = [
+    "ranked_fields",
     "AUTO_TEMPERATURE_FRACTION",
     "MatchResult",
     "Reduction",
@@ -137,6 +138,26 @@ class MatchResult:
         return self.topk_idx[:, 0]
 
 
+def ranked_fields(
+    log_prob: Tensor, topk_idx: Tensor, topk_R: Tensor, directions: Tensor,
+    ambiguity: AmbiguityConfig | None = None,
+) -> dict[str, Tensor | AmbiguitySummary]:
+    """The :class:`MatchResult` fields that follow from a distribution ``log_prob`` (B, N) and
+    its ranking (``topk_idx`` (B, K), their rotations ``topk_R`` (B, K, 3, 3)): the
+    probabilities, the top-k scores, the top-1 rotation and the ambiguity summary over the
+    templates' ``directions`` (N, 3) or (B, N, 3)."""
+    prob = log_prob.exp()
+    return dict(
+        log_prob=log_prob,
+        prob=prob,
+        topk_idx=topk_idx,
+        topk_R=topk_R,
+        topk_scores=prob.gather(1, topk_idx),
+        R_pred=topk_R[:, 0],
+        ambiguity=summarize_ambiguity(prob, directions, ambiguity, log_prob=log_prob),
+    )
+
+
 def match(
     query_latent: Tensor,
     bank: TemplateBank,
@@ -179,24 +200,14 @@ def match(
     else:
         log_prob = torch.log_softmax(log_prob + log_prior.to(log_prob).expand_as(log_prob), dim=-1)
         topk_idx = log_prob.topk(K, dim=-1).indices
-    prob = log_prob.exp()
     directions = bank.directions
     if bank.batch_size == B:
         topk_R = bank.R_templates[torch.arange(B, device=topk_idx.device)[:, None], topk_idx]
     else:  # one shared reference
         topk_R = bank.R_templates[0][topk_idx]  # (B, K, 3, 3)
         directions = directions[0] if directions.dim() == 3 else directions
-    return MatchResult(
-        distances=distances,
-        log_prob=log_prob,
-        prob=prob,
-        temperature=T,
-        topk_idx=topk_idx,
-        topk_R=topk_R,
-        topk_scores=prob.gather(1, topk_idx),
-        R_pred=topk_R[:, 0],
-        ambiguity=summarize_ambiguity(prob, directions, ambiguity, log_prob=log_prob),
-    )
+    return MatchResult(distances=distances, temperature=T,
+                       **ranked_fields(log_prob, topk_idx, topk_R, directions, ambiguity))
 
 
 def gather_results(parts: list[tuple[Tensor, MatchResult]], batch_size: int) -> MatchResult:

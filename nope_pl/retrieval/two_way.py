@@ -29,9 +29,9 @@ import dataclasses
 import torch
 from torch import Tensor
 
-from nope_pl.retrieval.ambiguity import AmbiguityConfig, summarize_ambiguity
+from nope_pl.retrieval.ambiguity import AmbiguityConfig
 from nope_pl.retrieval.bank import DEFAULT_CHUNK_SIZE, UNetCallable, build_template_bank
-from nope_pl.retrieval.matching import MatchResult, squared_l2_distances
+from nope_pl.retrieval.matching import MatchResult, ranked_fields, squared_l2_distances
 
 __all__ = ["DEFAULT_TWO_WAY", "backward_distances", "check_two_way", "rerank_two_way", "rescore_two_way"]
 
@@ -88,20 +88,10 @@ def rerank_two_way(
     filled = d_back.amax(1, keepdim=True).expand_as(result.log_prob).clone()
     filled.scatter_(1, result.topk_idx, d_back)
     log_prob = torch.log_softmax(result.log_prob - filled / result.temperature.to(filled)[:, None], dim=-1)
-    prob = log_prob.exp()
     order = log_prob.gather(1, result.topk_idx).argsort(dim=1, descending=True, stable=True)[:, : k or K]
     topk_idx = result.topk_idx.gather(1, order)
     topk_R = result.topk_R.gather(1, order[..., None, None].expand(*order.shape, 3, 3))
-    return dataclasses.replace(
-        result,
-        log_prob=log_prob,
-        prob=prob,
-        topk_idx=topk_idx,
-        topk_R=topk_R,
-        topk_scores=prob.gather(1, topk_idx),
-        R_pred=topk_R[:, 0],
-        ambiguity=summarize_ambiguity(prob, directions, ambiguity, log_prob=log_prob),
-    )
+    return dataclasses.replace(result, **ranked_fields(log_prob, topk_idx, topk_R, directions, ambiguity))
 
 
 def rescore_two_way(
