@@ -14,7 +14,17 @@ backward distances are :func:`nope_pl.retrieval.two_way.backward_distances`, wha
 backward distance alone and for several ``K`` at once.
 
     python scripts/two_way_check.py --split novel_instances --ckpt nope_protocol
+    python scripts/two_way_check.py --fold-run runs/unet_cv/<recipe>/fold0/cv/version_0 --k 40 --mirror
     python scripts/two_way_check.py --fold-run runs/unet_cv/<recipe>/fold0/cv/version_0 --objects 8
+
+``--mirror`` adds the mirrored pair: both images flipped left-right show the mirror image of
+the object, whose relative rotation is ``M R M`` with ``M = diag(-1, 1, 1)`` (a flip negates the
+camera's x; ``R_query_ref`` is in camera frames), so the same U-Net gives two more distances
+of each candidate, ``||F(z_ref', M R M) - z_query'||^2`` and ``||F(z_query', M R.T M) -
+z_ref'||^2`` (primes: the flipped images' latents). Rows: the mirrored forward distance alone
+(a check of the sign convention: it should rank about as well as the forward one) and the
+four-way sum (forward + backward + both mirrored, equal weights), 2 K more U-Net passes per
+query than two-way.
 
 ``--fold-run`` reads a fold of the U-Net cross-validation (``scripts/scaling/category_cv.py``)
 on its held-out TRAINING categories (the first ``--objects`` objects of each, 5 x 5 pairs),
@@ -44,6 +54,9 @@ from nope_pl.metrics import PoseErrorMetric
 from nope_pl.retrieval.estimate import build_reference_banks, match_pairs
 from nope_pl.retrieval.two_way import backward_distances
 
+#: a left-right flip of the image: x -> -x in the (OpenCV) camera frame
+MIRROR = torch.diag(torch.tensor([-1.0, 1.0, 1.0]))
+
 SETTINGS = ("benchmark", "reference_frame_hint")
 
 
@@ -65,7 +78,7 @@ def load(a):
         dm = PairDataModule(root=a.data_root, image_size=64, eval_splits=[a.split], eval_batch_size=125)
         split = a.split
     dm.setup("test")
-    dm.attach_latents(model.encoder)
+    dm.attach_latents(model.encoder, mirrored=a.mirror)
     return model, dm, split
 
 
@@ -78,6 +91,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--objects", type=int, default=8, help="objects per held-out category")
     parser.add_argument("--k", type=int, nargs="+", default=[5, 10, 20, 40],
                         help="forward candidates re-ranked (the reverse is run for the largest)")
+    parser.add_argument("--mirror", action="store_true",
+                        help="also score the largest K's candidates on the pair flipped left-right")
     parser.add_argument("--max-batches", type=int, default=None, help="stop early (a smoke check)")
     parser.add_argument("--out", default=None, help="write the figures as JSON here")
     a = parser.parse_args(argv)
@@ -86,6 +101,8 @@ def main(argv: list[str] | None = None) -> int:
     Kmax = max(a.k)
     rows = (["forward"] + [f"two-way top-{k}" for k in a.k]
             + [f"backward alone top-{k}" for k in a.k])
+    if a.mirror:
+        rows += [f"mirrored forward alone top-{Kmax}", f"four-way (+ mirrored) top-{Kmax}"]
     categories = dm.split_categories(split)
     lookup = dm.category_lookup(split)
     metrics = {s: {r: PoseErrorMetric(categories) for r in rows} for s in SETTINGS}
@@ -103,9 +120,20 @@ def main(argv: list[str] | None = None) -> int:
             fwd = match_pairs(banks, batch.query_latent, Kmax)
             d_fwd = fwd.distances.gather(1, fwd.topk_idx)  # (B, Kmax), best first
             d_rev = backward_distances(model.unet, batch.ref_latent, batch.query_latent, fwd.topk_R)
+            if a.mirror:
+                M = MIRROR.to(fwd.topk_R)
+                R_m = M @ fwd.topk_R @ M  # the candidates of the mirrored pair
+                ref_m, query_m = batch.ref_latent_mirror, batch.query_latent_mirror
+                # backward_distances(u, A, B, R) = ||F(B, R.T) - A||^2
+                d_mfwd = backward_distances(model.unet, query_m, ref_m, R_m.transpose(-1, -2))
+                d_mrev = backward_distances(model.unet, ref_m, query_m, R_m)
             for r in rows:
                 if r == "forward":
                     order = torch.arange(Kmax).expand(B, Kmax)
+                elif r.startswith("mirrored forward alone"):
+                    order = d_mfwd.argsort(1)
+                elif r.startswith("four-way"):
+                    order = (d_fwd + d_rev + d_mfwd + d_mrev).argsort(1)
                 else:
                     k = int(r.rsplit("-", 1)[1])
                     score = d_rev[:, :k] + (d_fwd[:, :k] if r.startswith("two-way") else 0)
