@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from nope_pl.retrieval.two_way import DEFAULT_TWO_WAY
+from nope_pl.retrieval.two_way import DEFAULT_MIRROR_PAIR, DEFAULT_TWO_WAY
 
 __all__ = ["main"]
 
@@ -55,6 +55,9 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--two-way", type=int, default=None, metavar="K",
                    help=f"NOPE: re-score the forward top-K templates backwards (default: pose's, {DEFAULT_TWO_WAY}; "
                    "0: the forward ranking alone); results.json records it under options")
+    e.add_argument("--mirror-pair", action=argparse.BooleanOptionalAction, default=None,
+                   help="NOPE: also read those templates on both images flipped left-right "
+                   f"(default: pose's, {'on' if DEFAULT_MIRROR_PAIR else 'off'})")
     e.add_argument("--device", default="cpu")
     e.add_argument("--no-progress", action="store_true")
     return p
@@ -85,6 +88,7 @@ def _eval(args) -> int:
         query_mask=args.query_mask, ref_elevation_deg=args.ref_elevation_deg,
         template_level=args.template_level, device=args.device, detections=args.detections,
         **({} if args.two_way is None else {"two_way": args.two_way}),
+        **({} if args.mirror_pair is None else {"mirror_pair": args.mirror_pair}),
     )
     dataset = BopDataset(args.dataset, args.split)
     targets = args.targets

@@ -45,7 +45,7 @@ from nope_pl.atomic import atomic_path, atomic_write_json, atomic_write_text
 from nope_pl.bop.dataset import BopDataset, BopTarget
 from nope_pl.bop.metrics import mspd, mssd, symmetry_transforms, vsd
 from nope_pl.progress import progress_iter
-from nope_pl.retrieval.two_way import DEFAULT_TWO_WAY
+from nope_pl.retrieval.two_way import DEFAULT_MIRROR_PAIR, DEFAULT_TWO_WAY
 
 __all__ = ["BopEvalOptions", "evaluate_bop", "pose_errors", "ray_alignment", "read_detections", "translation_from_box"]
 
@@ -68,6 +68,7 @@ class BopEvalOptions:
     ref_elevation_deg: float = 30.0
     template_level: int = 2
     two_way: int = DEFAULT_TWO_WAY  # NOPE: the forward top-K re-scored backwards (0: forward alone)
+    mirror_pair: bool = DEFAULT_MIRROR_PAIR  # NOPE: those also read on the pair flipped left-right
     device: str = "cpu"
     model_points: int = 1000  # model vertices sampled for MSSD / MSPD
     detections: str | None = None  # BOP detections JSON: crop from these boxes, not the truth's
@@ -224,7 +225,8 @@ def evaluate_bop(
     if not targets:
         raise ValueError(f"{dataset.root}: no targets (objects {options.obj_ids}, visible >= {options.min_visib_fract})")
     nope = NopePoseEstimator.from_checkpoint(options.ckpt, device=options.device, level=options.template_level, k=1,
-                                             two_way=options.two_way, names={"ckpt_path": "ckpt"})
+                                             two_way=options.two_way, mirror_pair=options.mirror_pair,
+                                             names={"ckpt_path": "ckpt"})
     size = nope.image_size
     objects = _Objects(dataset, options)
     R_ref = _reference_rotation(options.ref_elevation_deg)

@@ -43,9 +43,10 @@ _ALLOWED_PACKAGE = "nope_pl."
 
 #: stored hyperparameters :meth:`Checkpoint.build` leaves at the class's defaults (unless
 #: overridden): ``init_weights`` is where training started (the weights are here), ``two_way``
-#: how ``test`` ranks, not a property of the weights (checkpoints before 2026-12-20 store the
-#: then default 0, not a choice; the CLI's ``test --ckpt_path`` ignores it as well)
-NOT_READ_BACK = ("init_weights", "two_way")
+#: and ``mirror_pair`` how ``test`` ranks, not properties of the weights (checkpoints before
+#: 2026-12-20 store the then default two_way 0, not a choice; the CLI's ``test --ckpt_path``
+#: ignores them as well)
+NOT_READ_BACK = ("init_weights", "two_way", "mirror_pair")
 
 
 @dataclass(frozen=True)
@@ -239,5 +240,7 @@ def eval_datamodule_for_checkpoint(
     if split not in dm.splits:
         raise DatasetError(f"--split {split!r}: not found under {root}")
     if hasattr(model, "encoder") and getattr(model, "use_latent_cache", False):
-        dm.attach_latents(model.encoder, device=device)
+        # the flipped views too where the model reads them (cached once, like the views)
+        mirrored = bool(getattr(model, "reads_mirror", lambda stage: False)("test"))
+        dm.attach_latents(model.encoder, device=device, mirrored=mirrored)
     return dm

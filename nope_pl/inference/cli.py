@@ -21,7 +21,7 @@ from nope_pl.inference.images import DEFAULT_MARGIN, InputError
 from nope_pl.inference.inputs import PAIR_COLUMNS, PairSpec, RecordViews, read_pairs
 from nope_pl.inference.nope import NOTHING_KNOWN_SETTING, QUERY_ELEVATION_CHOICES
 from nope_pl.inference.session import TEMPLATE_CHOICES, PoseOptions, PoseSession, option_names
-from nope_pl.retrieval.two_way import DEFAULT_TWO_WAY
+from nope_pl.retrieval.two_way import DEFAULT_MIRROR_PAIR, DEFAULT_TWO_WAY
 from nope_pl.runtime import BANK_DTYPES
 
 __all__ = ["FLAGS", "build_parser", "main", "options_from_args"]
@@ -199,6 +199,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="re-score the K best templates by the reference predicted back from the query "
         f"(K more U-Net passes per query; default {DEFAULT_TWO_WAY}; 0: off, the forward ranking "
         "alone); pose.json records it as two_way",
+    )
+    g.add_argument(
+        "--mirror-pair",
+        action=argparse.BooleanOptionalAction,
+        default=DEFAULT_MIRROR_PAIR,
+        help="also read those K templates on both images flipped left-right, forward and "
+        f"backward (2 K more U-Net passes per query; default {'on' if DEFAULT_MIRROR_PAIR else 'off'}; "
+        "--no-mirror-pair: two-way alone); pose.json records it as mirror_pair",
     )
     g.add_argument(
         "--no-crop",

@@ -18,6 +18,8 @@ Typical use::
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -36,7 +38,12 @@ from nope_pl.retrieval import (
     resolve_template_setting,
     templates_for,
 )
-from nope_pl.retrieval.two_way import DEFAULT_TWO_WAY, check_two_way, rescore_two_way
+from nope_pl.retrieval.two_way import (
+    DEFAULT_MIRROR_PAIR,
+    DEFAULT_TWO_WAY,
+    check_two_way,
+    rescore_two_way,
+)
 from nope_pl.runtime import bank_torch_dtype, check_bank_dtype, preferred_bank_dtype
 
 __all__ = ["ESTIMATED_SETTINGS", "NOTHING_KNOWN_SETTING", "NopePoseEstimator", "ReferenceBank"]
@@ -69,6 +76,9 @@ class ReferenceBank:
     reference: PreparedImage | None = None
     #: (1, c, h, w) the reference's latent (the two-way scoring predicts it back from the query)
     ref_latent: Tensor | None = None
+    #: (1, c, h, w) the latent of the reference flipped left-right (``mirror_pair``, or a head
+    #: read with the mirror average), None where nothing reads it
+    ref_latent_mirror: Tensor | None = None
     #: how the reference elevation was obtained: {"source": known | given | estimated | none,
     #: "elevation_deg", "std_deg" (estimated only), "head" (estimated only)}
     ref_elevation: dict | None = None
@@ -117,6 +127,11 @@ class NopePoseEstimator(ImageFiles):
             from the query (:mod:`nope_pl.retrieval.two_way`; ``two_way`` more U-Net passes
             per query; default :data:`~nope_pl.retrieval.two_way.DEFAULT_TWO_WAY`); 0 off.
             Reported as ``two_way`` in the result.
+        mirror_pair: the ``two_way`` candidates are also read on the pair flipped left-right,
+            forward and backward (:func:`~nope_pl.retrieval.two_way.mirrored_distances`; 2 x
+            ``two_way`` more U-Net passes per query; default
+            :data:`~nope_pl.retrieval.two_way.DEFAULT_MIRROR_PAIR`). Reported as
+            ``mirror_pair`` in the result.
     """
 
     def __init__(
@@ -133,6 +148,7 @@ class NopePoseEstimator(ImageFiles):
         exposure_match: bool = False,
         query_elevation: str = "auto",
         two_way: int = DEFAULT_TWO_WAY,
+        mirror_pair: bool = DEFAULT_MIRROR_PAIR,
     ) -> None:
         self.device = torch.device(device)
         try:
@@ -163,6 +179,12 @@ class NopePoseEstimator(ImageFiles):
             self.two_way = check_two_way(two_way, "--two-way")
         except ValueError as e:
             raise InputError(str(e)) from None
+        self.mirror_pair = bool(mirror_pair)
+
+    @property
+    def reads_mirrored_pair(self) -> bool:
+        """Whether the candidates are read on the pair flipped left-right too."""
+        return bool(self.two_way and self.mirror_pair)
 
     @classmethod
     def from_checkpoint(
@@ -246,6 +268,9 @@ class NopePoseEstimator(ImageFiles):
         if estimated_setting not in ESTIMATED_SETTINGS:
             raise InputError(f"estimated_setting {estimated_setting!r}: one of {', '.join(ESTIMATED_SETTINGS)}")
         ref_latent = self.encode(reference.image)
+        head_mirrored = self.elevation_head is not None and self.elevation_head.config.mirror_average
+        ref_latent_mirror = (self.encode(reference.image.flip(-1)).float()
+                             if self.reads_mirrored_pair or head_mirrored else None)
         polars = None  # the hypotheses' polar angles (reference_frame_marginal)
         if R_ref is not None:
             from nope_pl.geometry import camera_polar_deg
@@ -256,8 +281,7 @@ class NopePoseEstimator(ImageFiles):
         elif estimate_elevation and self.elevation_head is not None:
             mirrored = self.elevation_head.config.mirror_average
             # a head read with the mirror average also sees the reference flipped left-right
-            mirror_latent = self.encode(reference.image.flip(-1)).float() if mirrored else None
-            est = self.elevation_head.estimate(ref_latent.float(), mirror_latent)
+            est = self.elevation_head.estimate(ref_latent.float(), ref_latent_mirror if mirrored else None)
             ref_polar_deg = round(float(est.polar_deg[0]), 1)
             elevation = {"source": "estimated", "elevation_deg": round(float(est.elevation_deg[0]), 2),
                          "std_deg": round(float(est.std_deg[0]), 2), "head": self.elevation_head_name,
@@ -283,7 +307,7 @@ class NopePoseEstimator(ImageFiles):
             setting = estimated_setting
         bank = self._bank(ref_latent, templates)
         ref_bank = ReferenceBank(bank, templates.directions, setting, R_ref, source, reference,
-                                 ref_latent, elevation)
+                                 ref_latent, ref_latent_mirror, elevation)
         if polars is not None:
             ref_bank.hypotheses = [bank] + [
                 self._bank(ref_latent, templates_for("reference_frame_hint", self.level, polar_deg=p))
@@ -311,14 +335,15 @@ class NopePoseEstimator(ImageFiles):
             image, gains = match_exposure(image, reference.image, mask, reference.mask)
             gain = float(gains[0])
         latent = self.encode(image)
-        log_prior, query_elevation = self._query_prior(ref_bank, image, latent)
+        flipped = functools.cache(lambda: self.encode(image.flip(-1)).float())  # the query flipped
+        log_prior, query_elevation = self._query_prior(ref_bank, flipped, latent)
         if ref_bank.hypotheses is None:
             result = match(latent, ref_bank.bank, k=max(self.k, self.two_way), temperature=self.temperature,
                            log_prior=log_prior)
-            result = self._rescore_two_way(ref_bank, latent, result)
+            result = self._rescore_two_way(ref_bank, latent, flipped, result)
             candidates, R_ref, elevation = ref_bank.bank.R_templates[0], ref_bank.R_ref, ref_bank.ref_elevation
         else:
-            result, R_ref, elevation = self._match_marginal(ref_bank, latent, log_prior)
+            result, R_ref, elevation = self._match_marginal(ref_bank, latent, flipped, log_prior)
             candidates = result.R_directions[0]
         pose = PoseResult.from_match(
             result,
@@ -335,37 +360,47 @@ class NopePoseEstimator(ImageFiles):
         pose.ref_elevation = elevation
         pose.query_elevation = query_elevation
         pose.two_way = self.two_way
+        pose.mirror_pair = self.reads_mirrored_pair
         if gain is not None:
             pose.extras["exposure_gain"] = gain  # query pixels x gain (1: unchanged)
         return pose
 
-    def _query_prior(self, ref_bank: ReferenceBank, image: Tensor, latent: Tensor):
+    def _query_prior(self, ref_bank: ReferenceBank, flipped: Callable[[], Tensor], latent: Tensor):
         """(log prior (1, N) over the templates from the query's estimated elevation, its
         record), or (None, None) where ``query_elevation`` does not apply: ``off``, no head, or
-        templates not standing on a reference elevation (a known pose, or none at all)."""
+        templates not standing on a reference elevation (a known pose, or none at all).
+        ``flipped()``: the query's latent flipped left-right."""
         source = (ref_bank.ref_elevation or {}).get("source")
         if self.query_elevation == "off" or self.elevation_head is None \
                 or source not in ("estimated", "given"):
             return None, None
         mirrored = self.elevation_head.config.mirror_average
-        mirror_latent = self.encode(image.flip(-1)).float() if mirrored else None
-        est = self.elevation_head.estimate(latent.float(), mirror_latent)
+        est = self.elevation_head.estimate(latent.float(), flipped() if mirrored else None)
         record = {"elevation_deg": round(float(est.elevation_deg[0]), 2),
                   "std_deg": round(float(est.std_deg[0]), 2), "head": self.elevation_head_name,
                   "read": "view_and_mirror" if mirrored else "view"}
         return est.template_log_prior(ref_bank.directions.to(latent.device)), record
 
-    def _rescore_two_way(self, ref_bank: ReferenceBank, latent: Tensor, result):
-        """``result`` re-scored backwards (``two_way``), else as it is."""
+    def _rescore_two_way(self, ref_bank: ReferenceBank, latent: Tensor, flipped: Callable[[], Tensor], result):
+        """``result`` re-scored backwards (``two_way``; and on the pair flipped left-right,
+        ``mirror_pair``: ``flipped()`` the query's flipped latent), else as it is."""
         if not self.two_way:
             return result
         if ref_bank.ref_latent is None:
             raise ValueError("two_way needs the reference latent in the bank (ReferenceBank.ref_latent)")
+        mirror = None
+        if self.reads_mirrored_pair:
+            if ref_bank.ref_latent_mirror is None:
+                raise ValueError("mirror_pair needs the flipped reference latent in the bank "
+                                 "(ReferenceBank.ref_latent_mirror)")
+            mirror = (ref_bank.ref_latent_mirror.to(latent.device), flipped())
         return rescore_two_way(self.model.unet, ref_bank.ref_latent.to(latent.device), latent, result,
                                ref_bank.directions.to(latent.device), self.k,
-                               getattr(self.model, "chunk_size", 1024), bank_torch_dtype(self.bank_dtype))
+                               getattr(self.model, "chunk_size", 1024), bank_torch_dtype(self.bank_dtype),
+                               mirror=mirror)
 
-    def _match_marginal(self, ref_bank: ReferenceBank, latent: Tensor, log_prior: Tensor | None = None):
+    def _match_marginal(self, ref_bank: ReferenceBank, latent: Tensor, flipped: Callable[[], Tensor],
+                        log_prior: Tensor | None = None):
         """The query against every elevation hypothesis of ``ref_bank``, the hypothesis summed
         out: (result, the assumed R_ref of the top-1's hypothesis, ``ref_elevation`` with each
         hypothesis's posterior and the elevation behind the top-1)."""
@@ -376,7 +411,7 @@ class NopePoseEstimator(ImageFiles):
             [ReferenceBanks(bank, inverse) for bank in ref_bank.hypotheses],
             ref_bank.hypothesis_log_weight.to(latent.device), latent, k=max(self.k, self.two_way),
             temperature=self.temperature, log_prior=log_prior)
-        result = self._rescore_two_way(ref_bank, latent, result)
+        result = self._rescore_two_way(ref_bank, latent, flipped, result)
         top1_h = int(result.best_hypothesis[0, result.topk_idx[0, 0]])
         top1_elevation = ref_bank.hypothesis_elevation_deg[top1_h]
         elevation = dict(ref_bank.ref_elevation)

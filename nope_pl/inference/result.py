@@ -87,6 +87,9 @@ class PoseResult:
     #: how many forward candidates were re-scored backwards (:mod:`nope_pl.retrieval.two_way`;
     #: the distribution and top-k are the two-way ones); 0: forward only
     two_way: int = 0
+    #: whether those candidates were also read on the pair flipped left-right
+    #: (:func:`~nope_pl.retrieval.two_way.mirrored_distances`)
+    mirror_pair: bool = False
     extras: dict = field(default_factory=dict)  # e.g. input file names and crop boxes
 
     @classmethod
@@ -242,6 +245,7 @@ class PoseResult:
             "ref_elevation": self.ref_elevation,
             "query_elevation": self.query_elevation,
             "two_way": self.two_way,
+            "mirror_pair": self.mirror_pair,
             "score": float(self.prob[self.pred_idx]),
             "temperature": self.temperature,
             "topk": topk,

@@ -36,7 +36,7 @@ from nope_pl.inference.images import (
 from nope_pl.inference.inputs import PairSpec, RecordViews, read_pose_file, read_record
 from nope_pl.inference.nope import ESTIMATED_SETTINGS, QUERY_ELEVATION_CHOICES
 from nope_pl.retrieval import resolve_template_setting
-from nope_pl.retrieval.two_way import DEFAULT_TWO_WAY, check_two_way
+from nope_pl.retrieval.two_way import DEFAULT_MIRROR_PAIR, DEFAULT_TWO_WAY, check_two_way
 
 __all__ = ["EMBEDDED_IMAGE_SIZE", "PairSpec", "PoseOptions", "PoseSession"]
 
@@ -62,7 +62,9 @@ class PoseOptions:
     brightness before matching), ``query_elevation`` (``auto`` | ``off``: the query's
     estimated elevation weighs the templates when the reference elevation is estimated or given),
     ``two_way`` (the forward top-``two_way`` templates re-scored by the reference predicted back
-    from the query; 0 off; default :data:`~nope_pl.retrieval.two_way.DEFAULT_TWO_WAY`). CAD templates: ``cad`` / ``cad_mesh`` (the mesh to render),
+    from the query; 0 off; default :data:`~nope_pl.retrieval.two_way.DEFAULT_TWO_WAY`),
+    ``mirror_pair`` (those candidates also read on both images flipped left-right; default
+    :data:`~nope_pl.retrieval.two_way.DEFAULT_MIRROR_PAIR`). CAD templates: ``cad`` / ``cad_mesh`` (the mesh to render),
     ``hemisphere``; ``mesh`` for ``check.png``; ``up_axis`` of mesh files; ``record``
     (``SPLIT_DIR:IDX``, a dataset object: mesh, symmetry, view poses). ``figures``: write
     ``pose.png`` / ``check.png`` beside ``pose.json``.
@@ -82,6 +84,7 @@ class PoseOptions:
     exposure_match: bool = False
     query_elevation: str = "auto"
     two_way: int = DEFAULT_TWO_WAY
+    mirror_pair: bool = DEFAULT_MIRROR_PAIR
     cad: bool = False
     cad_mesh: str | None = None
     mesh: str | None = None
@@ -179,6 +182,7 @@ class PoseSession:
                 exposure_match=options.exposure_match,
                 query_elevation=options.query_elevation,
                 two_way=options.two_way,
+                mirror_pair=options.mirror_pair,
             )
         self.image_size = self.estimator.image_size
         self._banks: dict[tuple, object] = {}

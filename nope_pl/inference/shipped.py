@@ -211,12 +211,12 @@ PINNED_SUBSET = {"objects_per_category": {"unseen": 1}, "image_size": 64, "seed"
 
 
 def pinned_subset_figures(name: str, root: str | Path, workers: int = 1,
-                          two_way: int | None = None) -> dict[str, Any]:
+                          two_way: int | None = None, mirror_pair: bool | None = None) -> dict[str, Any]:
     """Table 1 of a shipped model on :data:`PINNED_SUBSET`, rendered into ``root`` if missing,
-    ranked with ``two_way`` (None: ``test``'s default,
-    :data:`~nope_pl.retrieval.two_way.DEFAULT_TWO_WAY`).
+    ranked with ``two_way`` and ``mirror_pair`` (None: ``test``'s defaults,
+    :data:`~nope_pl.retrieval.two_way.DEFAULT_TWO_WAY`, ``DEFAULT_MIRROR_PAIR``).
 
-    Returns ``{"subset": {**PINNED_SUBSET, "two_way": ...}, "top1_acc30": {category: %},
+    Returns ``{"subset": {**PINNED_SUBSET, "two_way": ..., "mirror_pair": ...}, "top1_acc30": {category: %},
     "top1_correct30": {category: pairs}, "pairs": {category: pairs}}``: small enough to pin,
     large enough to catch a model that loads but predicts differently.
     """
@@ -229,7 +229,8 @@ def pinned_subset_figures(name: str, root: str | Path, workers: int = 1,
 
     spec = PINNED_SUBSET
     root = Path(root)
-    ranking = {} if two_way is None else {"two_way": two_way}
+    ranking = {key: value for key, value in (("two_way", two_way), ("mirror_pair", mirror_pair))
+               if value is not None}
     model = read_checkpoint(name).build(NopeModule, test_template_level=spec["template_level"],
                                         test_settings=[spec["setting"]], chunk_size=256, **ranking)
     dm = PairDataModule(
@@ -247,7 +248,7 @@ def pinned_subset_figures(name: str, root: str | Path, workers: int = 1,
     cats = sorted(k for k in table if k not in ("overall", "mean"))
     top1 = {c: table[c]["top1"] for c in cats}
     return {
-        "subset": {**spec, "two_way": model.two_way},
+        "subset": {**spec, "two_way": model.two_way, "mirror_pair": model.mirror_pair},
         "top1_acc30": {c: s["acc30"] for c, s in top1.items()},
         "top1_correct30": {c: round(s["acc30"] * s["count"] / 100) for c, s in top1.items()},
         "pairs": {c: s["count"] for c, s in top1.items()},

@@ -29,7 +29,12 @@ from nope_pl.retrieval.estimate import (
     match_pairs,
     match_pairs_marginal,
 )
-from nope_pl.retrieval.two_way import DEFAULT_TWO_WAY, check_two_way, rescore_two_way
+from nope_pl.retrieval.two_way import (
+    DEFAULT_MIRROR_PAIR,
+    DEFAULT_TWO_WAY,
+    check_two_way,
+    rescore_two_way,
+)
 from nope_pl.runtime import bank_torch_dtype, check_bank_dtype, preferred_bank_dtype
 
 __all__ = ["TEST_SETTINGS", "NopeModule", "TestSetting"]
@@ -88,6 +93,11 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
             ranks forward, so the curves of ``fit`` stay comparable between runs (the held-out
             cross-validation reads them). Not a property of the weights: a checkpoint's stored
             value is not read back (:meth:`nope_pl.inference.checkpoint.Checkpoint.build`).
+        mirror_pair: the ``two_way`` candidates are also read on the pair flipped left-right,
+            forward and backward (:func:`~nope_pl.retrieval.two_way.mirrored_distances`: 2 x
+            ``two_way`` more U-Net passes per pair; default
+            :data:`~nope_pl.retrieval.two_way.DEFAULT_MIRROR_PAIR`); nothing without
+            ``two_way``. Like ``two_way``, not read back from a checkpoint.
         chunk_size: U-Net items per forward pass when predicting template latents.
         bank_dtype: precision of template prediction: float32, float16, bfloat16 or ``auto``
             (bfloat16 where the CPU or GPU the module runs on computes it natively, else float32
@@ -104,7 +114,7 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
     EVALUATION_HPARAMS = (
         "val_template_level", "test_template_level", "test_settings", "elevation_head",
         "elevation_std_scale", "query_elevation_prior", "query_elevation_std_scale", "temperature",
-        "two_way", "chunk_size", "bank_dtype", "topk", "thresholds_deg",
+        "two_way", "mirror_pair", "chunk_size", "bank_dtype", "topk", "thresholds_deg",
     )
 
     def __init__(
@@ -127,6 +137,7 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
         query_elevation_std_scale: float = 1.0,
         temperature: float | None = None,
         two_way: int = DEFAULT_TWO_WAY,
+        mirror_pair: bool = DEFAULT_MIRROR_PAIR,
         chunk_size: int = 1024,
         bank_dtype: Literal["float32", "float16", "bfloat16", "auto"] = "float32",
         use_latent_cache: bool = True,
@@ -175,6 +186,7 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
         self.__dict__["_elevation_head"] = None  # loaded on first use; not part of the weights
         self.temperature, self.chunk_size = temperature, chunk_size
         self.two_way = check_two_way(two_way)
+        self.mirror_pair = bool(mirror_pair)
         self.bank_dtype_choice = check_bank_dtype(bank_dtype)
         self._bank_dtype_on: tuple[torch.device, str] | None = None  # auto, resolved per device
         self.use_latent_cache = use_latent_cache
@@ -207,15 +219,18 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
         if self.use_latent_cache and dm is not None and hasattr(dm, "attach_latents"):
             device = self.trainer.strategy.root_device
             self.encoder.to(device)
-            dm.attach_latents(self.encoder, device=device, mirrored=self._reads_mirror(stage))
+            dm.attach_latents(self.encoder, device=device, mirrored=self.reads_mirror(stage))
 
-    def _reads_mirror(self, stage: str) -> bool:
-        """Whether this stage estimates elevations (of the references, or of the queries for
-        ``query_elevation_prior``) with a head read with the mirror average (then the views
-        flipped left-right are encoded too)."""
+    def reads_mirror(self, stage: str) -> bool:
+        """Whether this stage reads the views flipped left-right (then they are encoded too):
+        to estimate elevations (of the references, or of the queries for
+        ``query_elevation_prior``) with a head read with the mirror average, or for the
+        mirrored pair's readings of the two-way candidates (``mirror_pair``)."""
+        if stage not in ("test", "predict"):
+            return False
         reads = _ON_ELEVATION if self.query_elevation_prior else _ESTIMATED
-        estimates = stage in ("test", "predict") and any(s in reads for s in self.test_settings)
-        return estimates and self.elevation_head.config.mirror_average
+        estimates = any(s in reads for s in self.test_settings)
+        return (estimates and self.elevation_head.config.mirror_average) or bool(self.two_way and self.mirror_pair)
 
     def latents(self, batch: PairBatch) -> tuple[torch.Tensor, torch.Tensor]:
         """(B, c, h, w) reference and query latents: cached ones, else encoded now."""
@@ -298,16 +313,23 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
 
     def flipped_latent(self, batch: PairBatch, side: str = "ref") -> torch.Tensor | None:
         """The latents of the batch's references (``side="query"``: queries) flipped left-right
-        when the elevation head is read with the mirror average (cached, else encoded from the
-        served images), else None."""
+        when the elevation head is read with the mirror average, else None."""
         if not self.elevation_head.config.mirror_average:
             return None
+        return self.mirrored_latent(batch, side)
+
+    def mirrored_latent(self, batch: PairBatch, side: str = "ref") -> torch.Tensor:
+        """(B, c, h, w) the latents of the batch's references (``side="query"``: queries)
+        flipped left-right: the cached ones where the batch's own latents are the cached ones
+        too, else encoded from the served images (a sweep that degrades a query drops its
+        latent, so the flipped one is encoded from the degraded image as well)."""
         cached, image = getattr(batch, f"{side}_latent_mirror"), getattr(batch, f"{side}_image")
-        if cached is not None:
+        if cached is not None and getattr(batch, f"{side}_latent") is not None:
             return cached
         if image is None:
-            raise ValueError(f"the elevation head is read with the mirror average: the batch needs "
-                             f"the {side} images or their flipped latents (attach_latents(mirrored=True))")
+            raise ValueError(f"the {side} latents flipped left-right are needed (a head read with the "
+                             f"mirror average, or mirror_pair): the batch needs the {side} images or "
+                             "their flipped latents (attach_latents(mirrored=True))")
         return self.encoder.encode(image.flip(-1))
 
     def query_log_prior(self, batch: PairBatch, query_latent: torch.Tensor, directions: torch.Tensor,
@@ -400,8 +422,10 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
         else:
             result = match_pairs(banks, query, n, temperature, log_prior=prior)
         if two_way:
+            mirror = ((self.mirrored_latent(batch, "ref"), self.mirrored_latent(batch, "query"))
+                      if self.mirror_pair else None)
             result = rescore_two_way(self.unet, ref, query, result, grid, k, self.chunk_size,
-                                     bank_torch_dtype(self.resolved_bank_dtype()))
+                                     bank_torch_dtype(self.resolved_bank_dtype()), mirror=mirror)
         return PosePrediction(
             R_topk=result.topk_R,
             scores=result.log_prob.gather(1, result.topk_idx),

@@ -33,13 +33,27 @@ from nope_pl.retrieval.ambiguity import AmbiguityConfig
 from nope_pl.retrieval.bank import DEFAULT_CHUNK_SIZE, UNetCallable, build_template_bank
 from nope_pl.retrieval.matching import MatchResult, ranked_fields, squared_l2_distances
 
-__all__ = ["DEFAULT_TWO_WAY", "backward_distances", "check_two_way", "rerank_two_way", "rescore_two_way"]
+__all__ = [
+    "DEFAULT_MIRROR_PAIR",
+    "DEFAULT_TWO_WAY",
+    "MIRROR",
+    "backward_distances",
+    "check_two_way",
+    "mirrored_distances",
+    "mirrored_rotations",
+    "rerank_two_way",
+    "rescore_two_way",
+]
 
 #: the forward top-K re-scored backwards by ``test`` (NopeModule) and ``pose`` unless told
 #: otherwise: K=40 raised Acc30 on 3 of 4 held-out folds in both the benchmark (+2.25 points)
 #: and the elevation-hint (+2.22) readings, for 40 more U-Net passes per query against 337 for
 #: a reference's bank (docs/results.md, "A template scored in both directions")
 DEFAULT_TWO_WAY = 40
+#: the two-way candidates also read on the pair flipped left-right (:func:`mirrored_distances`)
+#: by ``test`` and ``pose`` unless told otherwise (docs/results.md, "The mirrored pair as a
+#: third and fourth reading")
+DEFAULT_MIRROR_PAIR = True
 
 
 def check_two_way(value: int, option: str = "two_way") -> int:
@@ -68,6 +82,38 @@ def backward_distances(
         unet, query_latent, R_candidates.transpose(-1, -2), chunk_size=chunk_size, dtype=dtype
     ).latents  # (B, K, c, h, w): the reference seen from each candidate, predicted from the query
     return squared_l2_distances(ref_latent.float(), predicted)
+
+
+#: a left-right flip of the image: x -> -x in the (OpenCV) camera frame
+MIRROR = torch.diag(torch.tensor([-1.0, 1.0, 1.0]))
+
+
+def mirrored_rotations(R: Tensor) -> Tensor:
+    """``M R M`` (``M`` = :data:`MIRROR`): the relative rotation ``R_query_ref`` of a pair whose
+    two images are flipped left-right (the mirror image of the object, seen by mirrored
+    cameras; ``R_query_ref`` is in camera frames)."""
+    M = MIRROR.to(R)
+    return M @ R @ M
+
+
+def mirrored_distances(
+    unet: UNetCallable,
+    ref_latent_mirror: Tensor,
+    query_latent_mirror: Tensor,
+    R_candidates: Tensor,
+    chunk_size: int | None = DEFAULT_CHUNK_SIZE,
+    dtype: torch.dtype | None = None,
+) -> Tensor:
+    """(B, K) the forward plus the backward distance of each candidate ``R_query_ref``
+    ``R_candidates`` (B, K, 3, 3) on the pair flipped left-right (latents of the flipped
+    images, (B or 1, c, h, w) as in :func:`backward_distances`): ``||F(z_ref', M R M) -
+    z_query'||^2 + ||F(z_query', M R.T M) - z_ref'||^2``."""
+    R_m = mirrored_rotations(R_candidates)
+    B = query_latent_mirror.shape[0]
+    ref_m = ref_latent_mirror.to(query_latent_mirror.device).expand(B, *ref_latent_mirror.shape[1:])
+    # backward_distances(u, A, Q, R) = ||F(Q, R.T) - A||^2: with A, Q swapped, the forward one
+    forward = backward_distances(unet, query_latent_mirror, ref_m, R_m.transpose(-1, -2), chunk_size, dtype)
+    return forward + backward_distances(unet, ref_m, query_latent_mirror, R_m, chunk_size, dtype)
 
 
 def rerank_two_way(
@@ -103,8 +149,14 @@ def rescore_two_way(
     k: int | None = None,
     chunk_size: int | None = DEFAULT_CHUNK_SIZE,
     dtype: torch.dtype | None = None,
+    mirror: tuple[Tensor, Tensor] | None = None,
 ) -> MatchResult:
     """:func:`backward_distances` of ``result``'s candidates, then :func:`rerank_two_way`: what
-    ``NopeModule(two_way=K)`` and ``NopePoseEstimator(two_way=K)`` run after the forward match."""
+    ``NopeModule(two_way=K)`` and ``NopePoseEstimator(two_way=K)`` run after the forward match.
+    ``mirror`` (the reference's and the query's latents of the images flipped left-right) adds
+    the candidates' :func:`mirrored_distances` to the backward ones: four readings of each
+    candidate, their likelihoods multiplied (``mirror_pair``)."""
     d_back = backward_distances(unet, ref_latent, query_latent, result.topk_R, chunk_size, dtype)
+    if mirror is not None:
+        d_back = d_back + mirrored_distances(unet, *mirror, result.topk_R, chunk_size, dtype)
     return rerank_two_way(result, d_back, directions, k)

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import torch
 
-from nope_pl.retrieval.two_way import DEFAULT_TWO_WAY, check_two_way
+from nope_pl.retrieval.two_way import DEFAULT_MIRROR_PAIR, DEFAULT_TWO_WAY, check_two_way
 
 __all__ = ["main"]
 
@@ -31,6 +31,9 @@ def _model_and_data_args(p: argparse.ArgumentParser, seed_help: str) -> None:
     p.add_argument("--two-way", type=int, default=None, metavar="K",
                    help="NOPE: re-score the forward top-K templates backwards (default: test's, "
                    f"two-way top-{DEFAULT_TWO_WAY}; 0: the forward ranking alone)")
+    p.add_argument("--mirror-pair", action=argparse.BooleanOptionalAction, default=None,
+                   help="NOPE: also read those templates on both images flipped left-right "
+                   f"(default: test's, {'on' if DEFAULT_MIRROR_PAIR else 'off'})")
     p.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
     p.add_argument("--out", required=True, help="output directory")
 
@@ -79,6 +82,8 @@ def _load_models(args) -> tuple[dict, dict]:
                 model.two_way = check_two_way(args.two_way, "--two-way")
             except ValueError as e:
                 raise SystemExit(str(e)) from None
+        if args.mirror_pair is not None and hasattr(model, "mirror_pair"):
+            model.mirror_pair = args.mirror_pair
         name = args.name[i] if args.name else f"{type(model).__name__.removesuffix('Module')} ({Path(ckpt_path).name})"
         models[name] = model
         datamodules[name] = eval_datamodule_for_checkpoint(

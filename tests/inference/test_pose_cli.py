@@ -253,7 +253,7 @@ def test_two_way_rescores_the_candidates_and_is_recorded(tiny_ckpt, tiny_dataset
     plain = NopePoseEstimator.from_checkpoint(tiny_ckpt, level=0, k=6, temperature=0.05, bank_dtype="float32",
                                               two_way=0)
     both = NopePoseEstimator.from_checkpoint(tiny_ckpt, level=0, k=3, temperature=0.05, bank_dtype="float32",
-                                             two_way=6)
+                                             two_way=6, mirror_pair=False)
     ref = plain.load(folder / "000000_ref.png")
     bank = plain.reference_bank(ref, ref_polar_deg=60.0)
     query = plain.load(folder / "000001_query.png")
@@ -272,3 +272,36 @@ def test_two_way_rescores_the_candidates_and_is_recorded(tiny_ckpt, tiny_dataset
                  "--two-way", "4", "--no-figure", "--out", str(out)]) == 0
     assert json.loads((out / "pose.json").read_text())["two_way"] == 4
     assert NopePoseEstimator.from_checkpoint(tiny_ckpt, level=0).two_way == 40  # pose's default
+
+
+def test_mirror_pair_reads_the_flipped_pair_too_and_is_recorded(tiny_ckpt, tiny_dataset, tmp_path):
+    """``mirror_pair`` (pose's default): the two-way candidates re-ranked by the forward,
+    backward and both mirrored distances, the flipped images encoded here; ``mirror_pair`` in
+    pose.json; ``--no-mirror-pair`` is two-way alone."""
+    from nope_pl.retrieval.two_way import backward_distances, mirrored_distances
+
+    folder = tiny_dataset / "unseen" / "images" / "000000"
+    plain = NopePoseEstimator.from_checkpoint(tiny_ckpt, level=0, k=6, temperature=0.05, bank_dtype="float32",
+                                              two_way=0)
+    four = NopePoseEstimator.from_checkpoint(tiny_ckpt, level=0, k=3, temperature=0.05, bank_dtype="float32",
+                                             two_way=6)
+    assert four.mirror_pair and four.reads_mirrored_pair and not plain.reads_mirrored_pair
+    ref = plain.load(folder / "000000_ref.png")
+    query = plain.load(folder / "000001_query.png")
+    bank = four.reference_bank(ref, ref_polar_deg=60.0)
+    forward, result = plain.match(bank, query), four.match(bank, query)
+    R = bank.bank.R_templates[0, forward.topk_idx][None]  # (1, 6, 3, 3)
+    with torch.no_grad():
+        q, z = plain.encode(query.image), bank.ref_latent
+        q_m, z_m = plain.encode(query.image.flip(-1)), plain.encode(ref.image.flip(-1))
+        total = (forward.distances[forward.topk_idx] + backward_distances(plain.model.unet, z, q, R)[0]
+                 + mirrored_distances(plain.model.unet, z_m, q_m, R)[0])
+    torch.testing.assert_close(bank.ref_latent_mirror, z_m)
+    assert result.topk_idx.tolist() == forward.topk_idx[total.argsort(stable=True)[:3]].tolist()
+    assert result.mirror_pair and not forward.mirror_pair
+    for flag, expected in (([], True), (["--no-mirror-pair"], False)):
+        out = tmp_path / f"o{len(flag)}"
+        assert main(["--ckpt", str(tiny_ckpt), "--ref", str(folder / "000000_ref.png"), "--query",
+                     str(folder / "000001_query.png"), "--ref-elevation-deg", "30", "--template-level", "0",
+                     *flag, "--no-figure", "--out", str(out)]) == 0
+        assert json.loads((out / "pose.json").read_text())["mirror_pair"] is expected

@@ -66,8 +66,11 @@ def test_exposure_match_brings_a_dark_query_back_and_records_the_gain(tiny_ckpt,
     dark = rgba.copy()
     dark[..., :3] = (rgba[..., :3] * 0.5).round().astype(rgba.dtype)
     cv2.imwrite(str(tmp_path / "dark.png"), dark)
+    # the forward ranking: what is checked is the query's exposure; the re-scoring readings
+    # (two-way, the mirrored pair) of this meaningless tiny model turn on near-ties that the
+    # 8-bit rounding of the darkened file can tip
     common = ["--ckpt", str(tiny_ckpt), "--ref", ref, "--ref-elevation-deg", "30",
-              "--template-level", "1", "--no-figure"]
+              "--template-level", "1", "--no-figure", "--two-way", "0"]
     records = {}
     for name, q, extra in (("plain", query, []), ("matched", query, ["--exposure-match"]),
                            ("dark", str(tmp_path / "dark.png"), ["--exposure-match"])):

@@ -149,14 +149,16 @@ def test_the_shipped_model_loads_by_name_offline(name):
 @pytest.mark.parametrize("name", SHIPPED)
 def test_the_shipped_model_reproduces_its_pinned_table1_subset(name, tmp_path):
     """One unseen object per category (250 pairs, 337 templates), rendered here, ranked as
-    the pinned figures were (their ``two_way``).
+    the pinned figures were (their ``two_way`` and ``mirror_pair``).
 
     The counts of right answers must match the pinned ones; one pair per category may differ,
     for a floating-point near-tie between two templates on another CPU's float32 kernels.
     """
     pinned = json.loads((shipped.shipped_dir(name) / "model.json").read_text())["figures"]["pinned_subset"]
-    subset = {"two_way": 0, **pinned["subset"]}  # figures pinned before 2026-12-20: forward ranking
-    got = shipped.pinned_subset_figures(name, tmp_path / "subset", two_way=subset["two_way"])
+    # figures pinned before 2026-12-20: the forward ranking; before 2026-12-21: no mirrored pair
+    subset = {"two_way": 0, "mirror_pair": False, **pinned["subset"]}
+    got = shipped.pinned_subset_figures(name, tmp_path / "subset", two_way=subset["two_way"],
+                                        mirror_pair=subset["mirror_pair"])
     assert got["subset"] == subset and got["pairs"] == pinned["pairs"]
     for category, correct in pinned["top1_correct30"].items():
         assert abs(got["top1_correct30"][category] - correct) <= 1, category

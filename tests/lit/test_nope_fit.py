@@ -49,6 +49,7 @@ def test_fit_reduces_loss_and_checkpoint_reloads_identically(setup):
     ckpt = tmp_path / "m.ckpt"
     trainer.save_checkpoint(ckpt)
     reloaded = NopeModule.load_from_checkpoint(ckpt)
+    dm.attach_latents(model.encoder, mirrored=model.reads_mirror("test"))  # test's ranking reads them
     batch = collate_pairs([dm.eval_dataset("unseen")[i] for i in range(10)])
     model.eval()
     reloaded.eval()
@@ -216,7 +217,7 @@ def test_two_way_rescores_the_forward_candidates_by_the_reference_predicted_back
     batch = collate_pairs([dm.eval_dataset("unseen")[i] for i in range(0, 50, 5)])
     model.eval()
     with torch.no_grad():
-        model.two_way = 0
+        model.two_way, model.mirror_pair = 0, False
         forward = model.predict_topk(batch, 6, "benchmark")
         model.two_way = 6
         both = model.predict_topk(batch, 3, "benchmark")
@@ -236,6 +237,50 @@ def test_two_way_rescores_the_forward_candidates_by_the_reference_predicted_back
         NopeModule(unet=tiny_unet_config(), encoder="embedded", two_way=-1)
 
 
+def test_mirror_pair_adds_the_flipped_pairs_two_readings(setup):
+    """``mirror_pair``: the two-way candidates also scored on both images flipped left-right
+    (:func:`~nope_pl.retrieval.two_way.mirrored_distances` of the flipped latents, cached by
+    ``attach_latents(mirrored=True)``); a query whose latent was dropped (a sweep degrading it)
+    has its flipped latent encoded from its image, not read from the cache of the clean view."""
+    import dataclasses
+
+    from nope_pl.retrieval.matching import squared_l2_distances
+    from nope_pl.retrieval.two_way import (
+        DEFAULT_MIRROR_PAIR,
+        backward_distances,
+        mirrored_distances,
+    )
+
+    dm, model, _ = setup
+    assert model.mirror_pair == DEFAULT_MIRROR_PAIR and model.reads_mirror("test") and not model.reads_mirror("fit")
+    dm.setup("test")
+    dm.attach_latents(model.encoder, mirrored=True)
+    batch = collate_pairs([dm.eval_dataset("unseen")[i] for i in range(0, 50, 5)])
+    model.eval()
+    with torch.no_grad():
+        model.two_way, model.mirror_pair = 0, False
+        forward = model.predict_topk(batch, 6, "benchmark")
+        model.two_way, model.mirror_pair = 6, True
+        four = model.predict_topk(batch, 3, "benchmark")
+        R = forward.R_topk  # (B, 6, 3, 3), forward order
+        d_fwd = torch.stack([squared_l2_distances(batch.query_latent[i:i + 1],
+                                                  model.unet(batch.ref_latent[i:i + 1].expand(6, -1, -1, -1), R[i])[None])[0]
+                             for i in range(len(batch))])
+        total = (d_fwd + backward_distances(model.unet, batch.ref_latent, batch.query_latent, R)
+                 + mirrored_distances(model.unet, batch.ref_latent_mirror, batch.query_latent_mirror, R))
+        order = total.argsort(dim=1, stable=True)[:, :3]
+        torch.testing.assert_close(four.R_topk, R[torch.arange(len(batch))[:, None], order], rtol=0, atol=0)
+        # a degraded query: its latent dropped, the cached flipped one is of the clean view
+        image = torch.rand(len(batch), 3, 16, 16, generator=torch.Generator().manual_seed(0))
+        dark = dataclasses.replace(batch, query_image=image, query_latent=None)
+        assert dark.query_latent_mirror is not None  # the clean view's, not to be read
+        torch.testing.assert_close(model.mirrored_latent(dark, "query"), model.encoder.encode(image.flip(-1)))
+        assert torch.equal(model.mirrored_latent(batch, "query"), batch.query_latent_mirror)
+        dropped = dataclasses.replace(batch, query_latent=None, query_image=None)
+        with pytest.raises(ValueError, match="flipped"):
+            model.mirrored_latent(dropped, "query")
+
+
 def test_two_way_ranks_test_and_predict_while_validation_stays_forward(setup):
     """The default (two-way top-40) is ``test``'s and ``predict``'s ranking; validation, in
     ``fit`` (its sanity check included) and ``validate``, ranks forward, so the curves of runs
@@ -246,7 +291,7 @@ def test_two_way_ranks_test_and_predict_while_validation_stays_forward(setup):
 
     dm, model, _ = setup
     dm.setup("test")
-    dm.attach_latents(model.encoder)
+    dm.attach_latents(model.encoder, mirrored=model.reads_mirror("test"))  # as NopeModule.setup does
     batch = collate_pairs([dm.eval_dataset("unseen")[i] for i in range(0, 50, 5)])
     model.eval()
     assert model.two_way == DEFAULT_TWO_WAY and model.ranking_two_way() == DEFAULT_TWO_WAY  # no trainer

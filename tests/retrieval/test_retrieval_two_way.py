@@ -108,3 +108,77 @@ def test_rerank_checks_its_inputs():
     fwd = match(torch.zeros(1, *SHAPE), bank, k=4)
     with pytest.raises(ValueError, match="d_back"):
         rerank_two_way(fwd, torch.zeros(1, 3), bank.directions)
+
+
+# ------------------------------------------------------------------ the mirrored pair
+def _project(R: torch.Tensor, points: torch.Tensor, t: float = 3.0) -> torch.Tensor:
+    """Pixel x, y (focal 1, principal point 0) of object points seen by a camera with rotation
+    ``R`` (object -> camera, OpenCV) at distance ``t``."""
+    cam = points @ R.T + torch.tensor([0.0, 0.0, t])
+    return cam[:, :2] / cam[:, 2:]
+
+
+def test_a_left_right_flip_is_the_mirrored_object_under_M_R_M():
+    """The convention behind ``mirror_pair``, checked by projection: the image of an object
+    flipped left-right (pixel x -> -x) is the image of the mirrored object ``M X`` seen with
+    ``M R M``; so a pair whose two images are flipped has the relative rotation ``M R_query_ref
+    M`` (:func:`mirrored_rotations`), with ``R_query_ref = R_query R_ref.T``."""
+    from nope_pl.geometry import relative_rotation
+    from nope_pl.retrieval.two_way import MIRROR, mirrored_rotations
+
+    g = torch.Generator().manual_seed(7)
+    points = torch.randn(20, 3, generator=g) * 0.5
+    R_ref, R_query = _rot(0, 30) @ _rot(2, 50), _rot(1, -40) @ _rot(0, 110)
+    for R in (R_ref, R_query):
+        flipped = _project(R, points) * torch.tensor([-1.0, 1.0])
+        torch.testing.assert_close(_project(MIRROR @ R @ MIRROR, points @ MIRROR.T), flipped)
+    mirrored = relative_rotation(MIRROR @ R_query @ MIRROR, MIRROR @ R_ref @ MIRROR)
+    torch.testing.assert_close(mirrored_rotations(relative_rotation(R_query, R_ref)), mirrored)
+    assert torch.det(mirrored) == pytest.approx(1.0)  # a rotation, not a reflection
+
+
+def test_mirrored_distances_by_hand():
+    """Forward and backward on the flipped latents at ``M R M``: ``||F(z_ref', M R M) -
+    z_query'||^2 + ||F(z_query', M R.T M) - z_ref'||^2``; one flipped reference broadcasts."""
+    from nope_pl.retrieval.two_way import MIRROR, mirrored_distances
+
+    g = torch.Generator().manual_seed(8)
+    ref_m, query_m = torch.randn(3, *SHAPE, generator=g), torch.randn(3, *SHAPE, generator=g)
+    R = _rotations(12).view(3, 4, 3, 3)
+    unet = AsymmetricUNet().eval()
+
+    def by_hand(ref, b, k):
+        R_m = MIRROR @ R[b, k] @ MIRROR
+        forward = ((unet(ref[None], R_m[None])[0] - query_m[b]) ** 2).mean()
+        backward = ((unet(query_m[b : b + 1], R_m.T[None])[0] - ref) ** 2).mean()
+        return float(forward + backward)
+
+    d = mirrored_distances(unet, ref_m, query_m, R, chunk_size=5)
+    for b in range(3):
+        for k in range(4):
+            assert d[b, k] == pytest.approx(by_hand(ref_m[b], b, k), rel=1e-5)
+    d1 = mirrored_distances(unet, ref_m[:1], query_m, R)
+    assert d1[2, 1] == pytest.approx(by_hand(ref_m[0], 2, 1), rel=1e-5)
+
+
+def test_rescore_with_the_mirrored_pair_ranks_by_the_four_distances():
+    """``rescore_two_way(mirror=...)``: the candidates re-ranked by forward + backward + the
+    mirrored pair's two distances; without ``mirror``, by the first two."""
+    from nope_pl.retrieval.two_way import mirrored_distances, rescore_two_way
+
+    B, K = 2, 6
+    g = torch.Generator().manual_seed(9)
+    bank = _bank(B, seed=5)
+    unet = AsymmetricUNet().eval()
+    ref, query = torch.randn(B, *SHAPE, generator=g), torch.randn(B, *SHAPE, generator=g)
+    ref_m, query_m = torch.randn(B, *SHAPE, generator=g), torch.randn(B, *SHAPE, generator=g)
+    fwd = match(query, bank, k=K, temperature=0.5)
+    two = rescore_two_way(unet, ref, query, fwd, bank.directions)
+    four = rescore_two_way(unet, ref, query, fwd, bank.directions, mirror=(ref_m, query_m))
+    d_fwd = fwd.distances.gather(1, fwd.topk_idx)
+    d_back = backward_distances(unet, ref, query, fwd.topk_R)
+    d_mirror = mirrored_distances(unet, ref_m, query_m, fwd.topk_R)
+    for out, total in ((two, d_fwd + d_back), (four, d_fwd + d_back + d_mirror)):
+        expected = fwd.topk_idx.gather(1, total.argsort(1))
+        assert torch.equal(out.topk_idx, expected)
+    assert not torch.equal(two.topk_idx, four.topk_idx)  # the mirrored readings count here
