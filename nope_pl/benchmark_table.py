@@ -136,10 +136,11 @@ def _bank_row(name: str, R_all, gen, device: torch.device, quick: bool, repeats:
 @torch.inference_mode()
 def _two_way_rows(device: torch.device, repeats: int, k: int | None = None) -> list[dict]:
     """What two-way scoring adds per query (``k`` backward passes; default ``pose``'s,
-    :data:`~nope_pl.retrieval.two_way.DEFAULT_TWO_WAY`) beside the reference's bank."""
+    :data:`~nope_pl.retrieval.two_way.DEFAULT_TWO_WAY`), and the mirrored pair's readings on top
+    (``mirror_pair``: 2 ``k`` passes), beside the reference's bank."""
     from nope_pl.geometry.rotations import rotation_6d_to_matrix
     from nope_pl.retrieval.bank import benchmark_templates, build_template_bank
-    from nope_pl.retrieval.two_way import DEFAULT_TWO_WAY, backward_distances
+    from nope_pl.retrieval.two_way import DEFAULT_TWO_WAY, backward_distances, mirrored_distances
 
     k = DEFAULT_TWO_WAY if k is None else k
 
@@ -158,9 +159,15 @@ def _two_way_rows(device: torch.device, repeats: int, k: int | None = None) -> l
     def bank():
         build_template_bank(unet, ref, R_all, dtype=dtype)
 
+    def mirror_pair():
+        mirrored_distances(unet, ref, query, R_all[:, :k], dtype=dtype)  # the flipped latents' stand-ins
+
     t_two_way, t_bank = _side_by_side(two_way, bank, device, repeats)
+    t_mirror, t_bank_again = _side_by_side(mirror_pair, bank, device, repeats)
     return [_row(f"two-way top-{k} per query, unet_cpu", f"{k} backward passes", t_two_way,
-                 f"the bank of one reference ({R_all.shape[1]} templates)", t_bank, "s", dtype_name)]
+                 f"the bank of one reference ({R_all.shape[1]} templates)", t_bank, "s", dtype_name),
+            _row(f"mirrored pair, top-{k} per query, unet_cpu", f"{2 * k} passes (mirror_pair)", t_mirror,
+                 f"the bank of one reference ({R_all.shape[1]} templates)", t_bank_again, "s", dtype_name)]
 
 
 @torch.inference_mode()

@@ -18,6 +18,8 @@ def test_benchmark_quick_prints_every_row_and_the_loop_ratio(tmp_path, capsys):
     assert ("training pairs/s, CPU U-Net", "cached latents") in rows
     assert ("training pairs/s, CPU U-Net", "torch.compile") in rows  # stated as not run
     assert any(r["row"].startswith("neighbour search") for r in table["rows"])
+    assert any(r["row"].startswith("two-way top-40") for r in table["rows"])
+    assert any(r["row"].startswith("mirrored pair, top-40") for r in table["rows"])  # what mirror_pair adds
     assert all(r["ratio"] is None or r["ratio"] > 0 for r in table["rows"])
     assert table["device"].startswith("cpu") and table["date"]
     assert out.with_suffix(".md").read_text().count("\n|") >= 8

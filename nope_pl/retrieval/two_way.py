@@ -20,6 +20,11 @@ its ambiguity summary are those of ``p2``; ``distances`` stay the forward ones.
 Measured in docs/results.md ("A template scored in both directions"). :data:`DEFAULT_TWO_WAY`
 is the project's default for ``test`` and ``pose`` since 2026-12-20, adopted by the held-out
 cross-validation over categories (rule fixed in advance; the unseen categories not consulted).
+
+The mirrored pair (:func:`mirrored_distances`, ``mirror_pair``; :data:`DEFAULT_MIRROR_PAIR`
+since 2026-12-21, adopted the same way): both images flipped left-right show the mirror image
+of the object, whose relative rotation is ``M R M`` (:data:`MIRROR`); the candidates are read
+forward and backward on that pair too, the four distances summed in ``d_back``'s place.
 """
 
 from __future__ import annotations
