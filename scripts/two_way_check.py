@@ -52,10 +52,7 @@ from nope_pl.inference.shipped import is_shipped, materialize
 from nope_pl.lit.base import PosePrediction
 from nope_pl.metrics import PoseErrorMetric
 from nope_pl.retrieval.estimate import build_reference_banks, match_pairs
-from nope_pl.retrieval.two_way import backward_distances
-
-#: a left-right flip of the image: x -> -x in the (OpenCV) camera frame
-MIRROR = torch.diag(torch.tensor([-1.0, 1.0, 1.0]))
+from nope_pl.retrieval.two_way import backward_distances, mirrored_rotations
 
 SETTINGS = ("benchmark", "reference_frame_hint")
 
@@ -121,8 +118,7 @@ def main(argv: list[str] | None = None) -> int:
             d_fwd = fwd.distances.gather(1, fwd.topk_idx)  # (B, Kmax), best first
             d_rev = backward_distances(model.unet, batch.ref_latent, batch.query_latent, fwd.topk_R)
             if a.mirror:
-                M = MIRROR.to(fwd.topk_R)
-                R_m = M @ fwd.topk_R @ M  # the candidates of the mirrored pair
+                R_m = mirrored_rotations(fwd.topk_R)  # the candidates of the mirrored pair
                 ref_m, query_m = batch.ref_latent_mirror, batch.query_latent_mirror
                 # backward_distances(u, A, B, R) = ||F(B, R.T) - A||^2
                 d_mfwd = backward_distances(model.unet, query_m, ref_m, R_m.transpose(-1, -2))
