@@ -24,7 +24,8 @@ cross-validation over categories (rule fixed in advance; the unseen categories n
 The mirrored pair (:func:`mirrored_distances`, ``mirror_pair``; :data:`DEFAULT_MIRROR_PAIR`
 since 2026-12-21, adopted the same way): both images flipped left-right show the mirror image
 of the object, whose relative rotation is ``M R M`` (:data:`MIRROR`); the candidates are read
-forward and backward on that pair too, the four distances summed in ``d_back``'s place.
+forward and backward on that pair too, each direction's distance the mean of the pair's and
+its mirror's (:func:`rescore_two_way`).
 """
 
 from __future__ import annotations
@@ -158,10 +159,17 @@ def rescore_two_way(
 ) -> MatchResult:
     """:func:`backward_distances` of ``result``'s candidates, then :func:`rerank_two_way`: what
     ``NopeModule(two_way=K)`` and ``NopePoseEstimator(two_way=K)`` run after the forward match.
-    ``mirror`` (the reference's and the query's latents of the images flipped left-right) adds
-    the candidates' :func:`mirrored_distances` to the backward ones: four readings of each
-    candidate, their likelihoods multiplied (``mirror_pair``)."""
+    ``mirror`` (the reference's and the query's latents of the images flipped left-right) reads
+    each candidate on the flipped pair too (``mirror_pair``): each direction's distance becomes
+    the mean of the pair's and its mirror's, so a candidate is scored by
+    ``(d_fwd + d_back + d_fwd' + d_back') / 2 / T`` -- the order of the four distances' sum, on
+    the scale of the two-way score, so that a prior (the query's elevation) and the
+    distribution's sharpness weigh as they do with two-way alone. Put in
+    :func:`rerank_two_way`'s terms: ``d_back`` is replaced by ``(d_back + d_fwd' + d_back' -
+    d_fwd) / 2``."""
     d_back = backward_distances(unet, ref_latent, query_latent, result.topk_R, chunk_size, dtype)
     if mirror is not None:
-        d_back = d_back + mirrored_distances(unet, *mirror, result.topk_R, chunk_size, dtype)
+        d_mirror = mirrored_distances(unet, *mirror, result.topk_R, chunk_size, dtype)
+        d_fwd = result.distances.gather(1, result.topk_idx).to(d_back)
+        d_back = (d_back + d_mirror - d_fwd) / 2
     return rerank_two_way(result, d_back, directions, k)

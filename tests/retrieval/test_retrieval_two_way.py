@@ -182,3 +182,26 @@ def test_rescore_with_the_mirrored_pair_ranks_by_the_four_distances():
         expected = fwd.topk_idx.gather(1, total.argsort(1))
         assert torch.equal(out.topk_idx, expected)
     assert not torch.equal(two.topk_idx, four.topk_idx)  # the mirrored readings count here
+
+
+def test_the_mirrored_pair_averages_each_direction_so_a_prior_weighs_as_with_two_way():
+    """With a prior (the query's elevation), the candidates' log probabilities are
+    ``-(d_fwd + d_back + d_fwd' + d_back') / (2 T) + prior`` (renormalised): each direction's
+    distance the mean of the pair's and its mirror's, the two-way score's scale."""
+    from nope_pl.retrieval.two_way import mirrored_distances, rescore_two_way
+
+    B, K, T = 2, 5, 0.4
+    g = torch.Generator().manual_seed(11)
+    bank = _bank(B, seed=6)
+    unet = AsymmetricUNet().eval()
+    ref, query, ref_m, query_m = (torch.randn(B, *SHAPE, generator=g) for _ in range(4))
+    prior = torch.randn(B, N, generator=g)
+    fwd = match(query, bank, k=K, temperature=T, log_prior=prior)
+    out = rescore_two_way(unet, ref, query, fwd, bank.directions, mirror=(ref_m, query_m))
+    d_fwd = fwd.distances.gather(1, fwd.topk_idx)
+    total = (d_fwd + backward_distances(unet, ref, query, fwd.topk_R)
+             + mirrored_distances(unet, ref_m, query_m, fwd.topk_R))
+    score = -total / (2 * T) + prior.gather(1, fwd.topk_idx)
+    for b in range(B):
+        got = out.log_prob[b, fwd.topk_idx[b]]
+        torch.testing.assert_close(got - got.max(), score[b] - score[b].max(), rtol=1e-4, atol=1e-5)
