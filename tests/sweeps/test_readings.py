@@ -30,7 +30,7 @@ def _model(ae, head, **options):
 
 
 def test_each_reading_matches_a_model_built_with_its_options(fake_dataset, tmp_path):
-    ae = write_tiny_autoencoder(tmp_path / "ae")
+    ae = write_tiny_autoencoder(tmp_path / "ae", seed=0)  # the same models whatever ran before
     torch.manual_seed(5)
     model = _model(ae, tmp_path / "head")
     save_head(ElevationHead(ElevationConfig(latent_channels=model.encoder.latent_channels,
