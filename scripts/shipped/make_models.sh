@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The shipped models, from their recipes to the figures beside them (docs/results.md, "Shipped
 # models"). Each step is skipped when its output exists, so an interrupted run resumes.
-#   bash scripts/shipped/make_models.sh   # ~4 h on a 2-core CPU after the scaling row (two-way ranking)
+#   bash scripts/shipped/make_models.sh   # ~5 h on a 2-core CPU after the scaling row (two-way + mirrored pair: Table 1 ~10 min a model)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 PY="${PY:-.venv/bin/python}"
