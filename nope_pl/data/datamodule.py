@@ -305,7 +305,7 @@ class PairDataModule(pl.LightningDataModule):
 
         ``mirrored`` also attaches the latents of every view flipped left-right (batches carry
         ``ref_latent_mirror`` and ``query_latent_mirror``), for an elevation head read with the
-        mirror average.
+        mirror average or the mirrored pair's readings (``NopeModule(mirror_pair=True)``).
         ``augment_copies`` attaches the training views' augmented copies as well.
         Under DDP rank 0 encodes and writes the cache while the other ranks wait, then all load.
         """

@@ -76,8 +76,8 @@ class ReferenceBank:
     reference: PreparedImage | None = None
     #: (1, c, h, w) the reference's latent (the two-way scoring predicts it back from the query)
     ref_latent: Tensor | None = None
-    #: (1, c, h, w) the latent of the reference flipped left-right (``mirror_pair``, or a head
-    #: read with the mirror average), None where nothing reads it
+    #: (1, c, h, w) the latent of the reference flipped left-right (read by ``mirror_pair``),
+    #: None without it
     ref_latent_mirror: Tensor | None = None
     #: how the reference elevation was obtained: {"source": known | given | estimated | none,
     #: "elevation_deg", "std_deg" (estimated only), "head" (estimated only)}
@@ -268,9 +268,8 @@ class NopePoseEstimator(ImageFiles):
         if estimated_setting not in ESTIMATED_SETTINGS:
             raise InputError(f"estimated_setting {estimated_setting!r}: one of {', '.join(ESTIMATED_SETTINGS)}")
         ref_latent = self.encode(reference.image)
-        head_mirrored = self.elevation_head is not None and self.elevation_head.config.mirror_average
-        ref_latent_mirror = (self.encode(reference.image.flip(-1)).float()
-                             if self.reads_mirrored_pair or head_mirrored else None)
+        # the reference flipped left-right, encoded once and only if something reads it
+        flipped = functools.cache(lambda: self.encode(reference.image.flip(-1)).float())
         polars = None  # the hypotheses' polar angles (reference_frame_marginal)
         if R_ref is not None:
             from nope_pl.geometry import camera_polar_deg
@@ -281,7 +280,7 @@ class NopePoseEstimator(ImageFiles):
         elif estimate_elevation and self.elevation_head is not None:
             mirrored = self.elevation_head.config.mirror_average
             # a head read with the mirror average also sees the reference flipped left-right
-            est = self.elevation_head.estimate(ref_latent.float(), ref_latent_mirror if mirrored else None)
+            est = self.elevation_head.estimate(ref_latent.float(), flipped() if mirrored else None)
             ref_polar_deg = round(float(est.polar_deg[0]), 1)
             elevation = {"source": "estimated", "elevation_deg": round(float(est.elevation_deg[0]), 2),
                          "std_deg": round(float(est.std_deg[0]), 2), "head": self.elevation_head_name,
@@ -307,7 +306,7 @@ class NopePoseEstimator(ImageFiles):
             setting = estimated_setting
         bank = self._bank(ref_latent, templates)
         ref_bank = ReferenceBank(bank, templates.directions, setting, R_ref, source, reference,
-                                 ref_latent, ref_latent_mirror, elevation)
+                                 ref_latent, flipped() if self.reads_mirrored_pair else None, elevation)
         if polars is not None:
             ref_bank.hypotheses = [bank] + [
                 self._bank(ref_latent, templates_for("reference_frame_hint", self.level, polar_deg=p))
