@@ -52,7 +52,7 @@ from nope_pl.inference.shipped import is_shipped, materialize
 from nope_pl.lit.base import PosePrediction
 from nope_pl.metrics import PoseErrorMetric
 from nope_pl.retrieval.estimate import build_reference_banks, match_pairs
-from nope_pl.retrieval.two_way import backward_distances, mirrored_rotations
+from nope_pl.retrieval.two_way import backward_distances, mirrored_directions
 
 SETTINGS = ("benchmark", "reference_frame_hint")
 
@@ -118,11 +118,9 @@ def main(argv: list[str] | None = None) -> int:
             d_fwd = fwd.distances.gather(1, fwd.topk_idx)  # (B, Kmax), best first
             d_rev = backward_distances(model.unet, batch.ref_latent, batch.query_latent, fwd.topk_R)
             if a.mirror:
-                R_m = mirrored_rotations(fwd.topk_R)  # the candidates of the mirrored pair
-                ref_m, query_m = batch.ref_latent_mirror, batch.query_latent_mirror
-                # backward_distances(u, A, B, R) = ||F(B, R.T) - A||^2
-                d_mfwd = backward_distances(model.unet, query_m, ref_m, R_m.transpose(-1, -2))
-                d_mrev = backward_distances(model.unet, ref_m, query_m, R_m)
+                d_mfwd, d_mrev = mirrored_directions(
+                    model.unet, batch.ref_latent_mirror, batch.query_latent_mirror, fwd.topk_R
+                )
             for r in rows:
                 if r == "forward":
                     order = torch.arange(Kmax).expand(B, Kmax)

@@ -45,6 +45,7 @@ __all__ = [
     "MIRROR",
     "backward_distances",
     "check_two_way",
+    "mirrored_directions",
     "mirrored_distances",
     "mirrored_rotations",
     "rerank_two_way",
@@ -102,6 +103,26 @@ def mirrored_rotations(R: Tensor) -> Tensor:
     return M @ R @ M
 
 
+def mirrored_directions(
+    unet: UNetCallable,
+    ref_latent_mirror: Tensor,
+    query_latent_mirror: Tensor,
+    R_candidates: Tensor,
+    chunk_size: int | None = DEFAULT_CHUNK_SIZE,
+    dtype: torch.dtype | None = None,
+) -> tuple[Tensor, Tensor]:
+    """The forward and the backward distance, (B, K) each, of each candidate ``R_query_ref``
+    ``R_candidates`` (B, K, 3, 3) on the pair flipped left-right (latents of the flipped
+    images, (B or 1, c, h, w) as in :func:`backward_distances`): ``||F(z_ref', M R M) -
+    z_query'||^2`` and ``||F(z_query', M R.T M) - z_ref'||^2``."""
+    R_m = mirrored_rotations(R_candidates)
+    B = query_latent_mirror.shape[0]
+    ref_m = ref_latent_mirror.to(query_latent_mirror.device).expand(B, *ref_latent_mirror.shape[1:])
+    # backward_distances(u, A, Q, R) = ||F(Q, R.T) - A||^2: with A, Q swapped, the forward one
+    forward = backward_distances(unet, query_latent_mirror, ref_m, R_m.transpose(-1, -2), chunk_size, dtype)
+    return forward, backward_distances(unet, ref_m, query_latent_mirror, R_m, chunk_size, dtype)
+
+
 def mirrored_distances(
     unet: UNetCallable,
     ref_latent_mirror: Tensor,
@@ -110,16 +131,12 @@ def mirrored_distances(
     chunk_size: int | None = DEFAULT_CHUNK_SIZE,
     dtype: torch.dtype | None = None,
 ) -> Tensor:
-    """(B, K) the forward plus the backward distance of each candidate ``R_query_ref``
-    ``R_candidates`` (B, K, 3, 3) on the pair flipped left-right (latents of the flipped
-    images, (B or 1, c, h, w) as in :func:`backward_distances`): ``||F(z_ref', M R M) -
-    z_query'||^2 + ||F(z_query', M R.T M) - z_ref'||^2``."""
-    R_m = mirrored_rotations(R_candidates)
-    B = query_latent_mirror.shape[0]
-    ref_m = ref_latent_mirror.to(query_latent_mirror.device).expand(B, *ref_latent_mirror.shape[1:])
-    # backward_distances(u, A, Q, R) = ||F(Q, R.T) - A||^2: with A, Q swapped, the forward one
-    forward = backward_distances(unet, query_latent_mirror, ref_m, R_m.transpose(-1, -2), chunk_size, dtype)
-    return forward + backward_distances(unet, ref_m, query_latent_mirror, R_m, chunk_size, dtype)
+    """(B, K) the forward plus the backward distance of :func:`mirrored_directions`: what the
+    mirrored pair adds to each candidate's two-way score."""
+    forward, backward = mirrored_directions(
+        unet, ref_latent_mirror, query_latent_mirror, R_candidates, chunk_size, dtype
+    )
+    return forward + backward
 
 
 def rerank_two_way(

@@ -139,8 +139,9 @@ def test_a_left_right_flip_is_the_mirrored_object_under_M_R_M():
 
 def test_mirrored_distances_by_hand():
     """Forward and backward on the flipped latents at ``M R M``: ``||F(z_ref', M R M) -
-    z_query'||^2 + ||F(z_query', M R.T M) - z_ref'||^2``; one flipped reference broadcasts."""
-    from nope_pl.retrieval.two_way import MIRROR, mirrored_distances
+    z_query'||^2`` and ``||F(z_query', M R.T M) - z_ref'||^2`` (:func:`mirrored_directions`),
+    their sum :func:`mirrored_distances`; one flipped reference broadcasts."""
+    from nope_pl.retrieval.two_way import MIRROR, mirrored_directions, mirrored_distances
 
     g = torch.Generator().manual_seed(8)
     ref_m, query_m = torch.randn(3, *SHAPE, generator=g), torch.randn(3, *SHAPE, generator=g)
@@ -151,14 +152,18 @@ def test_mirrored_distances_by_hand():
         R_m = MIRROR @ R[b, k] @ MIRROR
         forward = ((unet(ref[None], R_m[None])[0] - query_m[b]) ** 2).mean()
         backward = ((unet(query_m[b : b + 1], R_m.T[None])[0] - ref) ** 2).mean()
-        return float(forward + backward)
+        return float(forward), float(backward)
 
     d = mirrored_distances(unet, ref_m, query_m, R, chunk_size=5)
+    forward, backward = mirrored_directions(unet, ref_m, query_m, R, chunk_size=5)
     for b in range(3):
         for k in range(4):
-            assert d[b, k] == pytest.approx(by_hand(ref_m[b], b, k), rel=1e-5)
+            f, r = by_hand(ref_m[b], b, k)
+            assert forward[b, k] == pytest.approx(f, rel=1e-5)
+            assert backward[b, k] == pytest.approx(r, rel=1e-5)
+            assert d[b, k] == pytest.approx(f + r, rel=1e-5)
     d1 = mirrored_distances(unet, ref_m[:1], query_m, R)
-    assert d1[2, 1] == pytest.approx(by_hand(ref_m[0], 2, 1), rel=1e-5)
+    assert d1[2, 1] == pytest.approx(sum(by_hand(ref_m[0], 2, 1)), rel=1e-5)
 
 
 def test_rescore_with_the_mirrored_pair_ranks_by_the_four_distances():
