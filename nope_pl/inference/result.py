@@ -24,7 +24,7 @@ from torch import Tensor
 
 from nope_pl.geometry import Symmetry, relative_rotation
 from nope_pl.metrics.functional import pose_error_deg_from_symmetry
-from nope_pl.retrieval import MatchResult
+from nope_pl.retrieval import DISTINCT_POOL, MatchResult, distinct_candidates
 
 __all__ = ["GroundTruth", "PoseResult", "RefPoseSource", "camera_direction"]
 
@@ -52,6 +52,7 @@ class GroundTruth:
     R_query: Tensor | None  # (3, 3) true absolute rotation, when known
     error_deg: float  # top-1 error
     topk_error_deg: list[float]  # error of each top-k candidate, in rank order
+    distinct_error_deg: list[float]  # error of each distinct hypothesis, in rank order
     template_idx: int  # the template closest to the truth (the best any method could do)
     template_error_deg: float  # its error: the template grid's share of the error
 
@@ -90,6 +91,11 @@ class PoseResult:
     #: whether those candidates were also read on the pair flipped left-right
     #: (:func:`~nope_pl.retrieval.two_way.mirrored_distances`)
     mirror_pair: bool = False
+    #: (K,) long: K distinct hypotheses, best first: the most probable templates, each at least
+    #: 30 degrees from every better one kept, among the :data:`~nope_pl.retrieval.DISTINCT_POOL`
+    #: most probable (:func:`~nope_pl.retrieval.distinct_candidates`); the first is the top-1.
+    #: Where fewer are that far apart, the next most probable fill the list
+    distinct_idx: Tensor | None = None
     extras: dict = field(default_factory=dict)  # e.g. input file names and crop boxes
 
     @classmethod
@@ -111,6 +117,10 @@ class PoseResult:
         amb = match.ambiguity
         modes = amb.mode_indices[i]
         keep = modes >= 0
+        topk_idx = match.topk_idx[i].detach().cpu()
+        order = match.prob[i].detach().cpu().argsort(descending=True, stable=True)
+        ranked = torch.cat([topk_idx, order[~torch.isin(order, topk_idx)]])[: max(len(topk_idx), DISTINCT_POOL)]
+        R_ranked = candidates.detach().float().cpu()[ranked]
         return cls(
             mode=mode,
             template_setting=template_setting,
@@ -121,7 +131,7 @@ class PoseResult:
             distances=match.distances[i].detach().float().cpu(),
             prob=match.prob[i].detach().float().cpu(),
             temperature=float(match.temperature[i]),
-            topk_idx=match.topk_idx[i].detach().cpu(),
+            topk_idx=topk_idx,
             entropy=float(amb.entropy[i]),
             normalized_entropy=float(amb.normalized_entropy[i]),
             mode_indices=[int(m) for m in modes[keep]],
@@ -129,12 +139,18 @@ class PoseResult:
             is_ambiguous=bool(amb.is_ambiguous[i]),
             R_ref=None if R_ref is None else R_ref.detach().float().cpu(),
             ref_pose_source=ref_pose_source,
+            distinct_idx=ranked[distinct_candidates(R_ranked[None], len(topk_idx))[0]],
         )
 
     # ---------------------------------------------------------------- derived rotations
     @property
     def num_templates(self) -> int:
         return self.candidates.shape[0]
+
+    @property
+    def distinct_hypotheses(self) -> Tensor:
+        """(K,) :attr:`distinct_idx`, or the top-k where a result was built without them."""
+        return self.topk_idx if self.distinct_idx is None else self.distinct_idx
 
     @property
     def pred_idx(self) -> int:
@@ -206,6 +222,7 @@ class PoseResult:
             R_query=R_query,
             error_deg=float(errors[self.pred_idx]),
             topk_error_deg=[float(errors[j]) for j in self.topk_idx],
+            distinct_error_deg=[float(errors[j]) for j in self.distinct_hypotheses],
             template_idx=best,
             template_error_deg=float(errors[best]),
         )
@@ -218,9 +235,8 @@ class PoseResult:
         def mat(R: Tensor | None):
             return None if R is None else [[float(x) for x in row] for row in R.tolist()]
 
-        topk = []
-        for rank, j in enumerate(self.topk_idx.tolist()):
-            topk.append(
+        def ranked(indices: Tensor) -> list[dict]:
+            return [
                 {
                     "rank": rank + 1,
                     "template_index": j,
@@ -230,7 +246,9 @@ class PoseResult:
                     "R_query": mat(self.absolute(j)),
                     "direction": [float(x) for x in self.directions[j]],
                 }
-            )
+                for rank, j in enumerate(indices.tolist())
+            ]
+
         out = {
             "schema_version": 1,
             "convention": CONVENTION,
@@ -248,7 +266,8 @@ class PoseResult:
             "mirror_pair": self.mirror_pair,
             "score": float(self.prob[self.pred_idx]),
             "temperature": self.temperature,
-            "topk": topk,
+            "topk": ranked(self.topk_idx),
+            "distinct": ranked(self.distinct_hypotheses),
             "ambiguity": {
                 "entropy": self.entropy,
                 "normalized_entropy": self.normalized_entropy,
@@ -273,6 +292,7 @@ class PoseResult:
                 "R_query": mat(g.R_query),
                 "error_deg": g.error_deg,
                 "topk_error_deg": g.topk_error_deg,
+                "distinct_error_deg": g.distinct_error_deg,
                 "template_index": g.template_idx,
                 "template_error_deg": g.template_error_deg,
             }

@@ -1,9 +1,11 @@
 """Retrieval: template banks of predicted latents, and matching a query against them."""
 
 from nope_pl.retrieval.ambiguity import (
+    DISTINCT_POOL,
     AmbiguityConfig,
     AmbiguitySummary,
     ViewpointGraph,
+    distinct_candidates,
     find_modes,
     summarize_ambiguity,
     viewpoint_graph,
@@ -36,6 +38,7 @@ __all__ = [
     "AmbiguityConfig",
     "AmbiguitySummary",
     "DEFAULT_CHUNK_SIZE",
+    "DISTINCT_POOL",
     "MatchResult",
     "TEMPLATE_SETTINGS",
     "TemplateSetting",
@@ -45,6 +48,7 @@ __all__ = [
     "ViewpointGraph",
     "benchmark_templates",
     "build_template_bank",
+    "distinct_candidates",
     "directions_from_rotations",
     "find_modes",
     "log_probabilities",

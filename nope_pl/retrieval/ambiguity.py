@@ -19,6 +19,10 @@ viewpoint sphere. The mode rule, with the defaults of :class:`AmbiguityConfig`:
 
 ``is_ambiguous`` is ``num_modes >= 2``, or, when ``max_normalized_entropy`` is set, also an
 entropy above that fraction of ``log N``.
+
+:func:`distinct_candidates` is the same separation applied to a ranked candidate list (whatever
+the mass): k hypotheses at least 30 degrees apart in rotation, rather than the k best templates,
+which are often neighbours of one another.
 """
 
 from __future__ import annotations
@@ -32,11 +36,18 @@ from torch import Tensor
 __all__ = [
     "AmbiguityConfig",
     "AmbiguitySummary",
+    "DISTINCT_POOL",
     "ViewpointGraph",
+    "distinct_candidates",
     "find_modes",
     "summarize_ambiguity",
     "viewpoint_graph",
 ]
+
+
+#: the most probable templates among which ``pose`` picks its k distinct hypotheses
+#: (:func:`distinct_candidates`): as many as the two-way ranking re-scores by default
+DISTINCT_POOL = 40
 
 
 @dataclass(frozen=True)
@@ -175,3 +186,26 @@ def summarize_ambiguity(
     if config.max_normalized_entropy is not None:
         is_ambiguous = is_ambiguous | (normalized > config.max_normalized_entropy)
     return AmbiguitySummary(entropy, normalized, num_modes, mode_indices, mode_mass, is_ambiguous)
+
+
+def distinct_candidates(
+    R_ranked: Tensor, k: int, min_separation_deg: float = AmbiguityConfig.min_separation_deg
+) -> Tensor:
+    """(B, k) positions in the ranked candidate rotations ``R_ranked`` (B, M, 3, 3), best first,
+    of k distinct hypotheses: greedily, each candidate at least ``min_separation_deg`` (geodesic,
+    no symmetry: it is unknown at inference) from every better-ranked one kept. Where fewer than
+    ``k`` are that far apart, the best remaining candidates fill the list, in rank order, so it
+    always has ``k`` (``k <= M``); the first is always the top-1."""
+    if R_ranked.dim() != 4 or R_ranked.shape[-2:] != (3, 3):
+        raise ValueError(f"R_ranked must be (B, M, 3, 3), got {tuple(R_ranked.shape)}")
+    B, M = R_ranked.shape[:2]
+    if not 1 <= k <= M:
+        raise ValueError(f"k must be in [1, {M}] (the candidates), got {k}")
+    R = R_ranked.float()
+    cos = ((torch.einsum("bmij,bnij->bmn", R, R) - 1) / 2).clamp(-1.0, 1.0)
+    close = cos > math.cos(math.radians(min_separation_deg))  # (B, M, M)
+    keep = torch.zeros(B, M, dtype=torch.bool, device=R.device)
+    for m in range(M):  # greedy; vectorised over the batch
+        keep[:, m] = ~(keep[:, :m] & close[:, m, :m]).any(-1) & (keep.sum(1) < k)
+    rank = torch.arange(M, device=R.device).expand(B, M)
+    return torch.where(keep, rank, rank + M).argsort(1)[:, :k]  # kept first, then the rest

@@ -32,6 +32,15 @@ def check_schema(pose: dict, k: int = 5) -> None:
     assert scores == sorted(scores, reverse=True) and pose["score"] == scores[0]
     assert pose["topk"][0]["R_query_ref"] == pose["R_query_ref"]
     assert [c["rank"] for c in pose["topk"]] == list(range(1, k + 1))
+    # k distinct hypotheses: the top-1 first, then each at least 30 degrees from every earlier
+    # one; where too few are, the next most probable fill the end of the list
+    distinct = pose["distinct"]
+    assert len(distinct) == k and distinct[0] == pose["topk"][0]
+    assert len({c["template_index"] for c in distinct}) == k
+    R_d = torch.tensor([c["R_query_ref"] for c in distinct])
+    angle = torch.rad2deg(torch.acos(((torch.einsum("mij,nij->mn", R_d, R_d) - 1) / 2).clamp(-1, 1)))
+    far = [bool((angle[j, :j] >= 30 - 1e-3).all()) for j in range(k)]
+    assert far == sorted(far, reverse=True), far
     amb = pose["ambiguity"]
     assert amb["num_modes"] == len(amb["modes"]) >= 1
     assert 0.0 <= amb["normalized_entropy"] <= 1.0 and isinstance(amb["is_ambiguous"], bool)
@@ -87,7 +96,10 @@ def test_record_gives_benchmark_templates_and_the_error(tiny_ckpt, tiny_dataset,
         R_ref, R_query = npz["ref"][2, :3, :3], npz["query"][4, :3, :3]
     np.testing.assert_allclose(pose["ground_truth"]["R_query_ref"], R_query @ R_ref.T, atol=1e-5)
     np.testing.assert_allclose(pose["R_query"], np.array(pose["R_query_ref"]) @ R_ref, atol=1e-5)
-    assert 0.0 <= pose["ground_truth"]["error_deg"] <= 180.0
+    gt = pose["ground_truth"]
+    assert 0.0 <= gt["error_deg"] <= 180.0
+    assert gt["distinct_error_deg"][0] == gt["topk_error_deg"][0] == gt["error_deg"]
+    assert len(gt["distinct_error_deg"]) == 5
 
 
 def test_no_crop_keeps_whole_images(tiny_ckpt, tiny_dataset, tmp_path):

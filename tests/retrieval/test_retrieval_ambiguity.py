@@ -181,3 +181,49 @@ def test_object_with_threefold_symmetry_has_three_modes(fake_unet, ref_latents):
 def test_latent_shape_of_fake(fake_unet, ref_latents):
     out = fake_unet()(ref_latents(2), template_rotations(0)[:2])
     assert out.shape == (2, *LATENT_SHAPE)
+
+
+def _about(axis: list[float], degrees: list[float]) -> torch.Tensor:
+    angles = torch.deg2rad(torch.tensor(degrees, dtype=torch.float64))
+    return rotation_about_axis(torch.tensor(axis, dtype=torch.float64).expand(len(degrees), 3), angles).float()
+
+
+def test_distinct_candidates_skips_neighbours_of_better_ones():
+    """k hypotheses at least 30 degrees apart (geodesic), best first: 0, 40 and 90 degrees
+    about z from a ranking 0, 10, 40, 45, 90, 100; the top-1 is always the first."""
+    from nope_pl.retrieval.ambiguity import distinct_candidates
+
+    R = _about([0, 0, 1], [0, 10, 40, 45, 90, 100])[None]
+    assert distinct_candidates(R, 3).tolist() == [[0, 2, 4]]
+    assert distinct_candidates(R, 1).tolist() == [[0]]
+    # 44 degrees apart: 40 is too close to 0, 45 is not; 90 is 45 from 45
+    assert distinct_candidates(R, 3, min_separation_deg=44).tolist() == [[0, 3, 4]]
+    # 50 degrees apart: only 0 and 90; the best remaining one (10) fills the third place
+    assert distinct_candidates(R, 3, min_separation_deg=50).tolist() == [[0, 4, 1]]
+
+
+def test_distinct_candidates_fill_up_in_rank_order_and_match_a_brute_force_loop():
+    """Fewer than k distinct: the best remaining fill the list in rank order. On random
+    rankings the vectorised greedy equals a per-pair loop with the angle of R_i^T R_j."""
+    from nope_pl.retrieval.ambiguity import distinct_candidates
+
+    R = _about([1, 0, 0], [0, 5, 10, 15, 50])[None]
+    assert distinct_candidates(R, 3).tolist() == [[0, 4, 1]]
+    g = torch.Generator().manual_seed(3)
+    q = torch.nn.functional.normalize(torch.randn(4, 12, 4, generator=g), dim=-1)  # quaternions
+    w, x, y, z = q.unbind(-1)
+    R = torch.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
+                     2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+                     2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1).view(4, 12, 3, 3)
+    got = distinct_candidates(R, 5, min_separation_deg=60)
+    for b in range(4):
+        kept: list[int] = []
+        for m in range(12):
+            # the angle between two rotations from their quaternions: 2 acos |<q_i, q_j>|
+            far = all(math.degrees(2 * math.acos(min(1.0, abs(float(q[b, m] @ q[b, j]))))) >= 60 for j in kept)
+            if far and len(kept) < 5:
+                kept.append(m)
+        expected = kept + [m for m in range(12) if m not in kept][: 5 - len(kept)]
+        assert got[b].tolist() == expected
+    with pytest.raises(ValueError, match="k must be in"):
+        distinct_candidates(R, 13)
