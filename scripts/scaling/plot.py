@@ -38,6 +38,7 @@ ROWS = {
     "objects500+composites+steps5.2x": "training objects 40 -> 500, + 2,000 composites, steps x5.2",
     "objects500+composites+steps10.4x": "training objects 40 -> 500, + 2,000 composites, steps x10.4",
     "objects500+composites+steps20.8x": "training objects 40 -> 500, + 2,000 composites, steps x20.8",
+    "objects500+composites+steps41.6x": "training objects 40 -> 500, + 2,000 composites, steps x41.6",
 }
 #: rows that add data of another kind than more rendered objects, beyond what their configs
 #: say (a row whose configs add `data.extra_train_roots` is one by its configs, labelled by
