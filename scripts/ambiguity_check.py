@@ -73,7 +73,8 @@ def main(argv: list[str] | None = None) -> int:
         names = ("paper top-k", "distinct top-k", *names)
     topk = {name: PoseErrorMetric(categories) for name in names}
     gen = torch.Generator().manual_seed(a.seed)
-    pooled: dict[str, list[torch.Tensor]] = {"top1": [], "modes": [], "mode_hit": [], "second_mode_hit": []}
+    pooled: dict[str, list[torch.Tensor]] = {"top1": [], "score": [], "modes": [], "mode_hit": [],
+                                             "second_mode_hit": []}
     dtype = bank_torch_dtype(model.resolved_bank_dtype())
     K, n, start = a.candidates, 0, time.time()
     for i, batch in enumerate(dm.eval_dataloader(a.split)):
@@ -110,6 +111,7 @@ def main(argv: list[str] | None = None) -> int:
         mode_err = model.errors_deg(batch, PosePrediction(R_topk=R_modes, scores=idx.float()))
         mode_err = torch.where(valid, mode_err, torch.inf)
         pooled["top1"].append(errors[:, 0])
+        pooled["score"].append(result.topk_scores[:, 0].float())
         pooled["modes"].append(result.ambiguity.num_modes)
         pooled["mode_hit"].append((mode_err <= 30).any(1))
         pooled["second_mode_hit"].append((mode_err[:, 1:] <= 30).any(1))
@@ -158,7 +160,18 @@ def ambiguity_rows(pooled: dict[str, list[torch.Tensor]]) -> dict:
     print("\n| ambiguity summary (pooled pairs) | % | of pairs |\n|---|---|---|")
     for name, v in ambiguity.items():
         print(f"| {name} | {v['pct']:.1f} | {v['of']} |")
-    return {"ambiguity_pooled": ambiguity, "mean_modes": round(float(p["modes"].float().mean()), 3)}
+    # the top-1 probability (pose.json "score") as a confidence: Acc30 per quarter of the pairs
+    edges = torch.quantile(p["score"], torch.tensor([0.25, 0.5, 0.75]))
+    quarter = torch.bucketize(p["score"], edges)
+    by_score = []
+    print("\n| top-1 score quarter (pooled pairs) | score range | top-1 Acc30 | pairs |\n|---|---|---|---|")
+    for q in range(4):
+        of = quarter == q
+        lo, hi = float(p["score"][of].min()), float(p["score"][of].max())
+        by_score.append({"quarter": q + 1, "score_min": round(lo, 4), "score_max": round(hi, 4), **pct(right, of)})
+        print(f"| {q + 1} (lowest first) | {lo:.3f}-{hi:.3f} | {by_score[-1]['pct']:.1f} | {by_score[-1]['of']} |")
+    return {"ambiguity_pooled": ambiguity, "mean_modes": round(float(p["modes"].float().mean()), 3),
+            "acc30_by_score_quarter": by_score}
 
 
 if __name__ == "__main__":
