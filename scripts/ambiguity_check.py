@@ -1,5 +1,5 @@
-"""Does the distribution expose the answers it gets wrong? (docs/results.md, "What the ambiguity
-summary tells")
+"""Does the distribution expose the answers it gets wrong? (docs/results.md, "What the
+distribution tells")
 
 NOPE's distribution over templates comes with an ambiguity summary (:mod:`nope_pl.retrieval.
 ambiguity`): its distinct modes (peaks at least 30 degrees apart with at least a quarter of the
@@ -15,7 +15,10 @@ told otherwise):
   and how often another mode was the right answer;
 - top-k Acc30 of k *distinct* hypotheses (the ranked candidates, each at least 30 degrees from
   every better-ranked one kept; plain geodesic, the symmetry unknown at inference) beside the
-  paper's top-k (the k best templates, often neighbours of one another).
+  paper's top-k (the k best templates, often neighbours of one another);
+- how well per-pair statistics separate right from wrong top-1 answers (:data:`CONFIDENCES`,
+  AUROC), and top-1 Acc30 per quarter of the pairs by ``pose.json``'s ``score`` and
+  ``confidence``.
 
 The paper's Table 1 and issue #10's goals use the k best templates; the distinct top-k is what a
 user reading several hypotheses gets, reported beside it, never instead of it. Figures: top-k
@@ -45,6 +48,16 @@ from nope_pl.runtime import bank_torch_dtype
 
 SETTING = "benchmark"
 SEPARATION_DEG = AmbiguityConfig.min_separation_deg  # the mode rule's, the Acc30 tolerance
+#: per-pair statistics that could say how far to trust the top-1 (higher: more likely right),
+#: judged by how well each separates right from wrong top-1 answers (AUROC; 0.5: not at all):
+#: the top-1 probability (pose.json "score"), the top mode's mass, the log-probability margin of
+#: the top-1 over the best distinct alternative (>= 30 degrees away) and that margin in distance
+#: units (x the temperature), the top-1's forward latent distance (negated: how well it fits),
+#: and not being flagged ambiguous
+CONFIDENCES = ("score", "top mode mass", "distinct margin", "distinct margin x T", "fit", "unflagged")
+#: the one pose.json reports as "confidence" (PoseResult.confidence), chosen by the rule of
+#: docs/results.md on nope_protocol's novel instances (AUROC 0.830, the next 0.817)
+CONFIDENCE = "distinct margin x T"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -73,8 +86,8 @@ def main(argv: list[str] | None = None) -> int:
         names = ("paper top-k", "distinct top-k", *names)
     topk = {name: PoseErrorMetric(categories) for name in names}
     gen = torch.Generator().manual_seed(a.seed)
-    pooled: dict[str, list[torch.Tensor]] = {"top1": [], "score": [], "modes": [], "mode_hit": [],
-                                             "second_mode_hit": []}
+    pooled: dict[str, list[torch.Tensor]] = {"top1": [], "modes": [], "mode_hit": [], "second_mode_hit": [],
+                                             **{name: [] for name in CONFIDENCES}}
     dtype = bank_torch_dtype(model.resolved_bank_dtype())
     K, n, start = a.candidates, 0, time.time()
     for i, batch in enumerate(dm.eval_dataloader(a.split)):
@@ -111,7 +124,16 @@ def main(argv: list[str] | None = None) -> int:
         mode_err = model.errors_deg(batch, PosePrediction(R_topk=R_modes, scores=idx.float()))
         mode_err = torch.where(valid, mode_err, torch.inf)
         pooled["top1"].append(errors[:, 0])
+        # candidate confidences of the top-1 (CONFIDENCES; higher: more likely right)
+        top1 = result.topk_idx[:, :1]
+        second = result.topk_idx.gather(1, distinct_candidates(result.topk_R, 2)[:, 1:])
+        margin = (result.log_prob.gather(1, top1) - result.log_prob.gather(1, second))[:, 0]
         pooled["score"].append(result.topk_scores[:, 0].float())
+        pooled["top mode mass"].append(result.ambiguity.mode_mass[:, 0].float())
+        pooled["distinct margin"].append(margin.float())
+        pooled["distinct margin x T"].append((margin * result.temperature).float())
+        pooled["fit"].append(-result.distances.gather(1, top1)[:, 0].float())
+        pooled["unflagged"].append((~result.ambiguity.is_ambiguous).float())
         pooled["modes"].append(result.ambiguity.num_modes)
         pooled["mode_hit"].append((mode_err <= 30).any(1))
         pooled["second_mode_hit"].append((mode_err[:, 1:] <= 30).any(1))
@@ -160,18 +182,26 @@ def ambiguity_rows(pooled: dict[str, list[torch.Tensor]]) -> dict:
     print("\n| ambiguity summary (pooled pairs) | % | of pairs |\n|---|---|---|")
     for name, v in ambiguity.items():
         print(f"| {name} | {v['pct']:.1f} | {v['of']} |")
-    # the top-1 probability (pose.json "score") as a confidence: Acc30 per quarter of the pairs
-    edges = torch.quantile(p["score"], torch.tensor([0.25, 0.5, 0.75]))
-    quarter = torch.bucketize(p["score"], edges)
-    by_score = []
-    print("\n| top-1 score quarter (pooled pairs) | score range | top-1 Acc30 | pairs |\n|---|---|---|---|")
-    for q in range(4):
-        of = quarter == q
-        lo, hi = float(p["score"][of].min()), float(p["score"][of].max())
-        by_score.append({"quarter": q + 1, "score_min": round(lo, 4), "score_max": round(hi, 4), **pct(right, of)})
-        print(f"| {q + 1} (lowest first) | {lo:.3f}-{hi:.3f} | {by_score[-1]['pct']:.1f} | {by_score[-1]['of']} |")
+    # pose.json's "score" and "confidence": Acc30 per quarter of the pairs by each
+    by_quarter = {}
+    for name in ("score", CONFIDENCE):
+        edges = torch.quantile(p[name], torch.tensor([0.25, 0.5, 0.75]))
+        quarter = torch.bucketize(p[name], edges)
+        rows = by_quarter[name] = []
+        print(f"\n| top-1 {name}, quarter (pooled pairs) | range | top-1 Acc30 | pairs |\n|---|---|---|---|")
+        for q in range(4):
+            of = quarter == q
+            lo, hi = float(p[name][of].min()), float(p[name][of].max())
+            rows.append({"quarter": q + 1, "min": round(lo, 5), "max": round(hi, 5), **pct(right, of)})
+            print(f"| {q + 1} (lowest first) | {lo:.4f}-{hi:.4f} | {rows[-1]['pct']:.1f} | {rows[-1]['of']} |")
+    from torchmetrics.functional.classification import binary_auroc
+
+    auroc = {name: round(float(binary_auroc(p[name], right.long())), 3) for name in CONFIDENCES}
+    print("\n| confidence of the top-1 | AUROC, right vs wrong (0.5: none) |\n|---|---|")
+    for name, v in auroc.items():
+        print(f"| {name} | {v:.3f} |")
     return {"ambiguity_pooled": ambiguity, "mean_modes": round(float(p["modes"].float().mean()), 3),
-            "acc30_by_score_quarter": by_score}
+            "acc30_by_quarter": by_quarter, "confidence_auroc": auroc}
 
 
 if __name__ == "__main__":

@@ -263,6 +263,7 @@ def _summary_row(pair: PairSpec, record: dict | None, error: str | None) -> dict
         R = record["R_query_ref"] if record["R_query_ref"] is not None else record["R_query"]
         row.update(
             score=f"{record['score']:.6f}",
+            confidence="" if record["confidence"] is None else f"{record['confidence']:.6f}",
             num_modes=record["ambiguity"]["num_modes"],
             is_ambiguous=record["ambiguity"]["is_ambiguous"],
             error_deg=f"{record['ground_truth']['error_deg']:.3f}"
@@ -318,7 +319,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 SUMMARY_COLUMNS = (
-    "id", "ref", "query", "status", "score", "num_modes", "is_ambiguous", "error_deg",
+    "id", "ref", "query", "status", "score", "confidence", "num_modes", "is_ambiguous", "error_deg",
     "rotation", "message",
 )  # fmt: skip
 

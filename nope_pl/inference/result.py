@@ -91,10 +91,12 @@ class PoseResult:
     #: whether those candidates were also read on the pair flipped left-right
     #: (:func:`~nope_pl.retrieval.two_way.mirrored_distances`)
     mirror_pair: bool = False
-    #: (K,) long: K distinct hypotheses, best first: the most probable templates, each at least
-    #: 30 degrees from every better one kept, among the :data:`~nope_pl.retrieval.DISTINCT_POOL`
-    #: most probable (:func:`~nope_pl.retrieval.distinct_candidates`); the first is the top-1.
-    #: Where fewer are that far apart, the next most probable fill the list
+    #: (max(K, 2),) long: distinct hypotheses, best first: the most probable templates, each at
+    #: least 30 degrees from every better one kept, among the
+    #: :data:`~nope_pl.retrieval.DISTINCT_POOL` most probable
+    #: (:func:`~nope_pl.retrieval.distinct_candidates`); the first is the top-1, the second the
+    #: best alternative :attr:`confidence` weighs it against. Where fewer are that far apart,
+    #: the next most probable fill the list
     distinct_idx: Tensor | None = None
     extras: dict = field(default_factory=dict)  # e.g. input file names and crop boxes
 
@@ -139,7 +141,7 @@ class PoseResult:
             is_ambiguous=bool(amb.is_ambiguous[i]),
             R_ref=None if R_ref is None else R_ref.detach().float().cpu(),
             ref_pose_source=ref_pose_source,
-            distinct_idx=ranked[distinct_candidates(R_ranked[None], len(topk_idx))[0]],
+            distinct_idx=ranked[distinct_candidates(R_ranked[None], min(max(len(topk_idx), 2), len(ranked)))[0]],
         )
 
     # ---------------------------------------------------------------- derived rotations
@@ -149,8 +151,22 @@ class PoseResult:
 
     @property
     def distinct_hypotheses(self) -> Tensor:
-        """(K,) :attr:`distinct_idx`, or the top-k where a result was built without them."""
-        return self.topk_idx if self.distinct_idx is None else self.distinct_idx
+        """(K,) the first K of :attr:`distinct_idx` (K: the top-k's), or the top-k where a
+        result was built without them."""
+        return self.topk_idx if self.distinct_idx is None else self.distinct_idx[: len(self.topk_idx)]
+
+    @property
+    def confidence(self) -> float | None:
+        """How far to trust the top-1, higher is better: ``T * (log p(top-1) - log p(best
+        distinct alternative))``, the gap in latent distance (the ranking's score, two-way and
+        mirrored where they ran) between the top-1 and the best answer at least 30 degrees
+        away. Not a probability; chosen among six statistics by how well it separates right
+        from wrong answers on training categories' new objects (docs/results.md, "What the
+        distribution tells"). None without an alternative (fewer than two templates)."""
+        if self.distinct_idx is None or len(self.distinct_idx) < 2:
+            return None
+        log_p = torch.log(self.prob.clamp_min(torch.finfo(self.prob.dtype).tiny))
+        return self.temperature * float(log_p[self.distinct_idx[0]] - log_p[self.distinct_idx[1]])
 
     @property
     def pred_idx(self) -> int:
@@ -265,6 +281,7 @@ class PoseResult:
             "two_way": self.two_way,
             "mirror_pair": self.mirror_pair,
             "score": float(self.prob[self.pred_idx]),
+            "confidence": self.confidence,
             "temperature": self.temperature,
             "topk": ranked(self.topk_idx),
             "distinct": ranked(self.distinct_hypotheses),

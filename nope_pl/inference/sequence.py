@@ -129,6 +129,7 @@ def track(
             "R_query_ref": [[round(float(x), 6) for x in row] for row in R],
             "angle_deg": round(_angle_deg(R), 3),  # rotation away from the reference view
             "score": round(float(result.prob[result.pred_idx]), 6),
+            "confidence": None if result.confidence is None else round(result.confidence, 6),
             "num_modes": len(result.mode_indices),
             "is_ambiguous": result.is_ambiguous,
             "normalized_entropy": round(result.normalized_entropy, 4),
@@ -154,11 +155,12 @@ def write_sequence(result: SequenceResult, out_dir: str | Path, ref_elevation: d
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(out / "frames.jsonl", "".join(json.dumps(r) + "\n" for r in result.records))
-    lines = ["frame,time_s,source,angle_deg,score,num_modes,is_ambiguous,R_query_ref_row_major"]
+    lines = ["frame,time_s,source,angle_deg,score,confidence,num_modes,is_ambiguous,R_query_ref_row_major"]
     for r in result.records:
         R = " ".join(f"{x:.6f}" for row in r["R_query_ref"] for x in row)
         t = "" if r["time_s"] is None else f"{r['time_s']:.3f}"
-        lines.append(f"{r['frame']},{t},{r['source']},{r['angle_deg']:.3f},{r['score']:.6f},"
+        c = "" if r["confidence"] is None else f"{r['confidence']:.6f}"
+        lines.append(f"{r['frame']},{t},{r['source']},{r['angle_deg']:.3f},{r['score']:.6f},{c},"
                      f"{r['num_modes']},{int(r['is_ambiguous'])},{R}")
     atomic_write_text(out / "frames.csv", "\n".join(lines) + "\n")
     summary = {"frames": len(result.records), "bank_s": round(result.bank_s, 3),

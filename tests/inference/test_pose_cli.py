@@ -41,6 +41,12 @@ def check_schema(pose: dict, k: int = 5) -> None:
     angle = torch.rad2deg(torch.acos(((torch.einsum("mij,nij->mn", R_d, R_d) - 1) / 2).clamp(-1, 1)))
     far = [bool((angle[j, :j] >= 30 - 1e-3).all()) for j in range(k)]
     assert far == sorted(far, reverse=True), far
+    # the confidence: T x the log-probability gap between the top-1 and the best distinct
+    # alternative (the second distinct hypothesis where k >= 2)
+    assert pose["confidence"] >= 0.0
+    if k >= 2:
+        gap = pose["temperature"] * np.log(pose["score"] / distinct[1]["score"])
+        assert pose["confidence"] == pytest.approx(gap, rel=1e-4, abs=1e-9)
     amb = pose["ambiguity"]
     assert amb["num_modes"] == len(amb["modes"]) >= 1
     assert 0.0 <= amb["normalized_entropy"] <= 1.0 and isinstance(amb["is_ambiguous"], bool)

@@ -30,7 +30,9 @@ def test_a_folder_of_queries_gives_one_record_per_frame(tiny_ckpt, tiny_dataset,
     records = [json.loads(line) for line in (out / "frames.jsonl").read_text().splitlines()]
     assert [r["frame"] for r in records] == [0, 1, 2, 3]
     assert records[2]["source"].endswith("frame_002.png") and 0 <= records[0]["angle_deg"] <= 180
-    assert len((out / "frames.csv").read_text().splitlines()) == 5
+    assert all(r["confidence"] >= 0 for r in records)  # the top-1's gap to its best alternative
+    lines = (out / "frames.csv").read_text().splitlines()
+    assert len(lines) == 5 and lines[0].split(",")[5] == "confidence"
     summary = json.loads((out / "sequence.json").read_text())
     assert summary["frames"] == 4 and summary["fps"] > 0 and summary["bank_s"] > 0
     assert (out / "rotation.png").stat().st_size > 5_000
