@@ -156,11 +156,13 @@ for crop in box visib; do  # the tables beside the weights; the BOP results CSVs
   cp "runs/bop/shipped_$crop/results.md" "$OUT/bop_synthetic_$crop.md"
   cp "runs/bop/shipped_$crop/results.json" "$OUT/bop_synthetic_$crop.json"
 done
-# 10. What the distribution tells: its modes and k distinct hypotheses beside the paper's top-k
-#     (docs/results.md), both models, the Table 1 pairs; the no-image rows once (no U-Net).
-for name in nope_protocol nope_general; do
-  [ -f "$OUT/ambiguity_${name}_unseen.json" ] || "$PY" scripts/ambiguity_check.py --ckpt "$name" \
-    --split unseen --out "$OUT/ambiguity_${name}_unseen.json"
+# 10. What the distribution tells: its modes, k distinct hypotheses beside the paper's top-k and
+#     the confidence (docs/results.md), both models, the Table 1 pairs; the no-image rows once.
+#     nope_protocol's novel instances too: the split its `confidence` statistic was chosen on.
+for run in nope_protocol:unseen nope_general:unseen nope_protocol:novel_instances; do
+  name=${run%%:*} split=${run##*:}
+  [ -f "$OUT/ambiguity_${name}_${split}.json" ] || "$PY" scripts/ambiguity_check.py --ckpt "$name" \
+    --split "$split" --out "$OUT/ambiguity_${name}_${split}.json"
 done
 [ -f "$OUT/ambiguity_no_images_unseen.json" ] || "$PY" scripts/ambiguity_check.py --split unseen \
   --baseline-only --out "$OUT/ambiguity_no_images_unseen.json"
