@@ -27,13 +27,15 @@ def save_result_figure(
     """Write reference | query | distribution (sphere, top view) for one result.
 
     The prediction is the red star, the ground truth (when ``result.compare`` was called) the
-    green ring, the reference camera (known, assumed or estimated) the white triangle. Without a
+    green ring, the reference camera (known, assumed or estimated) the white triangle, the
+    distinct alternatives (``result.distinct_hypotheses[1:]``) numbered orange diamonds. Without a
     reference image (CAD templates alone) the left panel shows ``best_template_image``, the
     render at the predicted pose, if given.
     """
     gt = result.ground_truth
     gt_idx = None if gt is None else gt.template_idx
     error = None if gt is None else gt.error_deg
+    alternatives = result.distinct_hypotheses[1:].tolist()  # numbered orange diamonds
     if ref_image is not None:
         return save_pose_figure(
             path,
@@ -47,6 +49,8 @@ def save_result_figure(
             ref_direction=result.ref_direction,
             error_deg=error,
             dpi=dpi,
+            alternatives=alternatives,
+            confidence=result.confidence,
         )
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -75,6 +79,7 @@ def save_result_figure(
         ref_direction=result.ref_direction,
         colorbar=False,
         title=f"pose distribution\n{caption}",
+        alternatives=alternatives,
     )
     top = fig.add_subplot(1, n, len(images) + 2, projection="polar")
     plot_pose_distribution(
@@ -85,6 +90,7 @@ def save_result_figure(
         gt_idx,
         ref_direction=result.ref_direction,
         title="top view (rings: elevation)",
+        alternatives=alternatives,
     )
     if title:
         fig.suptitle(title, fontsize=12)

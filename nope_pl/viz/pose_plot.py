@@ -2,7 +2,8 @@
 
 Every template is a point at its camera direction (object centre -> camera), coloured and sized
 by its probability; the prediction (top-1) is a red star, the ground truth, when known, a green
-ring. Two views of the same distribution:
+ring, the distinct alternatives (``pose.json`` "distinct", 2nd, 3rd ...), when given, numbered
+orange diamonds. Two views of the same distribution:
 
 - a 3D sphere (``Axes3D``), the object's up axis (+z) pointing up;
 - a top view (polar axes): angle = azimuth about +z, radius = polar angle from +z, so the
@@ -34,6 +35,7 @@ _GT_STYLE = dict(
     marker="o", s=230, facecolors="none", edgecolors="limegreen", linewidths=2.5, zorder=6
 )
 _REF_STYLE = dict(marker="^", s=120, c="white", edgecolors="black", linewidths=1.2, zorder=4)
+_ALT_STYLE = dict(marker="D", s=60, c="orange", edgecolors="black", linewidths=0.8, zorder=5)
 
 
 def _numpy(x) -> np.ndarray:
@@ -131,6 +133,25 @@ def _azimuth_elevation(d):
     return np.degrees(np.arctan2(d[:, 1], d[:, 0])), np.degrees(np.arcsin(np.clip(d[:, 2], -1, 1)))
 
 
+def _mark_alternatives(ax, d, alternatives) -> None:
+    """The distinct alternatives as orange diamonds numbered by rank (2, 3, ...), in the
+    coordinates of ``ax``'s panel (sphere, top view or azimuth / elevation plane)."""
+    idx = np.asarray(list(alternatives), dtype=int)
+    if idx.size == 0:
+        return
+    ranks = [str(r) for r in range(2, idx.size + 2)]
+    if isinstance(ax, Axes3D):
+        points = d[idx] * 1.04  # just outside the sphere, above the templates
+        ax.scatter(*points.T, depthshade=False, **_ALT_STYLE)
+        for rank, (x, y, z) in zip(ranks, points * 1.08, strict=True):
+            ax.text(x, y, z, rank, fontsize=7, ha="center", va="center", zorder=7)
+        return
+    x, y = (_azimuth_polar if isinstance(ax, PolarAxes) else _azimuth_elevation)(d[idx])
+    ax.scatter(x, y, **_ALT_STYLE)
+    for rank, xi, yi in zip(ranks, x, y, strict=True):
+        ax.annotate(rank, (xi, yi), xytext=(5, 4), textcoords="offset points", fontsize=7, zorder=7)
+
+
 def _plot_top_view(ax, d, prob, pred_idx, gt_idx, ref_dir, cmap, min_size, max_size):
     sc = _scatter_2d(ax, _azimuth_polar, d, prob, pred_idx, gt_idx, ref_dir, cmap, min_size, max_size)
     polar_deg = _azimuth_polar(d)[1]
@@ -169,6 +190,7 @@ def plot_pose_distribution(
     azim: float = -60.0,
     min_size: float = 6.0,
     max_size: float = 90.0,
+    alternatives=(),
 ):
     """Draw a pose distribution over template viewpoints.
 
@@ -185,6 +207,8 @@ def plot_pose_distribution(
             axes title.
         elev, azim: 3D viewing angles in degrees.
         min_size, max_size: marker areas of the least and most likely template.
+        alternatives: template indices of the distinct alternatives to the top-1, best first
+            (``PoseResult.distinct_hypotheses[1:]``), numbered 2, 3, ...
 
     Returns:
         The axes drawn on (a tuple of two for a ``Figure``).
@@ -214,6 +238,7 @@ def plot_pose_distribution(
             azim=azim,
             min_size=min_size,
             max_size=max_size,
+            alternatives=alternatives,
         )
         plot_pose_distribution(
             ax_top,
@@ -227,6 +252,7 @@ def plot_pose_distribution(
             title="top view",
             min_size=min_size,
             max_size=max_size,
+            alternatives=alternatives,
         )
         return ax_sphere, ax_top
     ax = target
@@ -236,6 +262,7 @@ def plot_pose_distribution(
         sc = _plot_top_view(ax, d, p, pred, gt, ref, cmap, min_size, max_size)
     else:
         sc = _plot_azimuth_elevation(ax, d, p, pred, gt, ref, cmap, min_size, max_size)
+    _mark_alternatives(ax, d, alternatives)
     if colorbar:
         cb = ax.figure.colorbar(sc, ax=ax, shrink=0.75, pad=0.1)
         cb.set_label("probability", fontsize=8)
@@ -260,10 +287,13 @@ def _image_array(image) -> np.ndarray:
     return np.clip(a, 0.0, 1.0)
 
 
-def _legend(fig: Figure, has_gt: bool, has_ref: bool) -> None:
+def _legend(fig: Figure, has_gt: bool, has_ref: bool, has_alternatives: bool = False) -> None:
     from matplotlib.lines import Line2D
 
     handles = [Line2D([], [], ls="", marker="*", ms=13, mfc="red", mec="black", label="prediction")]
+    if has_alternatives:
+        handles.append(Line2D([], [], ls="", marker="D", ms=7, mfc="orange", mec="black",
+                              label="distinct alternatives (2, 3, ...)"))
     if has_gt:
         handles.append(
             Line2D(
@@ -300,6 +330,8 @@ def save_pose_figure(
     ref_direction=None,
     error_deg: float | None = None,
     dpi: int = 110,
+    alternatives=(),
+    confidence: float | None = None,
 ) -> Path:
     """Write a PNG: reference | query | distribution on the sphere | top view.
 
@@ -309,6 +341,8 @@ def save_pose_figure(
         directions, prob, pred_idx, gt_idx, ref_direction: as in :func:`plot_pose_distribution`.
         title: figure title.
         error_deg: geodesic error of the prediction, shown with the probabilities if given.
+        alternatives: as in :func:`plot_pose_distribution`.
+        confidence: ``PoseResult.confidence``, shown with the probabilities if given.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -326,8 +360,10 @@ def save_pose_figure(
     caption = f"p(top-1) = {p[int(pred_idx)]:.3f}, N = {p.shape[0]}"
     if gt_idx is not None:
         caption += f", p(gt) = {p[int(gt_idx)]:.3f}"
+    if confidence is not None:
+        caption += f"\nconfidence {confidence:.3g}"
     if error_deg is not None:
-        caption += f"\nerror {error_deg:.1f}°"
+        caption += f"{', ' if confidence is not None else chr(10)}error {error_deg:.1f}°"
     ax_sphere = fig.add_subplot(grid[0, 2], projection="3d")
     plot_pose_distribution(
         ax_sphere,
@@ -338,6 +374,7 @@ def save_pose_figure(
         ref_direction=ref_direction,
         colorbar=False,
         title=f"pose distribution\n{caption}",
+        alternatives=alternatives,
     )
     ax_top = fig.add_subplot(grid[0, 3], projection="polar")
     plot_pose_distribution(
@@ -348,8 +385,9 @@ def save_pose_figure(
         gt_idx,
         ref_direction=ref_direction,
         title="top view (rings: elevation)",
+        alternatives=alternatives,
     )
-    _legend(fig, gt_idx is not None, ref_direction is not None)
+    _legend(fig, gt_idx is not None, ref_direction is not None, len(alternatives) > 0)
     if title:
         fig.suptitle(title, fontsize=12)
     fig.subplots_adjust(left=0.02, right=0.97, top=0.80 if title else 0.86, bottom=0.1)

@@ -73,6 +73,21 @@ def test_top_view_marks_prediction_at_its_azimuth_and_polar_angle():
         assert _collection_at(ax, (math.atan2(y, x), math.degrees(math.acos(z))))
 
 
+def test_alternatives_are_numbered_diamonds_at_their_directions():
+    """The distinct alternatives (pose.json "distinct" after the top-1): one orange diamond
+    each at its template's direction, labelled 2, 3, ... in rank order."""
+    fig = Figure()
+    ax = fig.add_subplot(projection="polar")
+    alternatives = [60, 3]
+    plot_pose_distribution(ax, D, _two_mode_prob(12), 40, colorbar=False, alternatives=alternatives)
+    diamonds = [c for c in ax.collections if len(c.get_offsets()) == 2]
+    assert len(diamonds) == 1
+    for idx, point in zip(alternatives, np.asarray(diamonds[0].get_offsets()), strict=True):
+        x, y, z = D[idx].tolist()
+        assert np.allclose(point, (math.atan2(y, x), math.degrees(math.acos(z))), atol=1e-6)
+    assert [t.get_text() for t in ax.texts] == ["2", "3"]
+
+
 def test_plain_axes_get_azimuth_elevation_plane():
     fig = Figure()
     ax = fig.add_subplot()
