@@ -100,6 +100,16 @@ def viewpoint_graph(directions: Tensor, neighbour_factor: float = 1.5) -> Viewpo
     return ViewpointGraph(d, torch.where(valid, order, own), valid, spacing)
 
 
+def _greedy_separation(close: Tensor, valid: Tensor, limit: int | None = None) -> Tensor:
+    """(B, M) bool: strongest first, each valid item kept unless ``close`` (B, M, M) to one kept
+    before it, until ``limit`` are kept; vectorised over the batch (M is small)."""
+    keep = torch.zeros_like(valid)
+    for r in range(valid.shape[1]):
+        allowed = valid[:, r] & ~(keep[:, :r] & close[:, r, :r]).any(-1)
+        keep[:, r] = allowed if limit is None else allowed & (keep.sum(1) < limit)
+    return keep
+
+
 def find_modes(
     prob: Tensor, graph: ViewpointGraph, config: AmbiguityConfig | None = None
 ) -> tuple[Tensor, Tensor, Tensor]:
@@ -134,10 +144,7 @@ def find_modes(
     close = cand_dirs @ cand_dirs.transpose(-1, -2) > math.cos(
         math.radians(config.min_separation_deg)
     )  # (B, M, M)
-    keep = torch.zeros_like(cand_valid)
-    for r in range(M):  # greedy suppression; vectorised over the batch, M is small
-        suppressed = (keep[:, :r] & close[:, r, :r]).any(-1)
-        keep[:, r] = cand_valid[:, r] & ~suppressed
+    keep = _greedy_separation(close, cand_valid)
 
     num_modes = keep.sum(-1)
     # Compact the kept modes to the front, preserving strength order.
@@ -204,8 +211,6 @@ def distinct_candidates(
     R = R_ranked.float()
     cos = ((torch.einsum("bmij,bnij->bmn", R, R) - 1) / 2).clamp(-1.0, 1.0)
     close = cos > math.cos(math.radians(min_separation_deg))  # (B, M, M)
-    keep = torch.zeros(B, M, dtype=torch.bool, device=R.device)
-    for m in range(M):  # greedy; vectorised over the batch
-        keep[:, m] = ~(keep[:, :m] & close[:, m, :m]).any(-1) & (keep.sum(1) < k)
+    keep = _greedy_separation(close, torch.ones(B, M, dtype=torch.bool, device=R.device), limit=k)
     rank = torch.arange(M, device=R.device).expand(B, M)
     return torch.where(keep, rank, rank + M).argsort(1)[:, :k]  # kept first, then the rest
