@@ -41,7 +41,7 @@ from nope_pl.inference.checkpoint import load_pose_module
 from nope_pl.inference.shipped import is_shipped, materialize
 from nope_pl.lit.base import PosePrediction
 from nope_pl.metrics import PoseErrorMetric
-from nope_pl.retrieval import AmbiguityConfig, distinct_candidates
+from nope_pl.retrieval import AmbiguityConfig, distinct_candidates, distinct_confidence
 from nope_pl.retrieval.estimate import match_pairs
 from nope_pl.retrieval.two_way import rescore_two_way
 from nope_pl.runtime import bank_torch_dtype
@@ -126,12 +126,12 @@ def main(argv: list[str] | None = None) -> int:
         pooled["top1"].append(errors[:, 0])
         # candidate confidences of the top-1 (CONFIDENCES; higher: more likely right)
         top1 = result.topk_idx[:, :1]
-        second = result.topk_idx.gather(1, distinct_candidates(result.topk_R, 2)[:, 1:])
-        margin = (result.log_prob.gather(1, top1) - result.log_prob.gather(1, second))[:, 0]
+        distinct2 = result.topk_idx.gather(1, distinct_candidates(result.topk_R, 2))
+        confidence = distinct_confidence(result.log_prob, distinct2, result.temperature)
         pooled["score"].append(result.topk_scores[:, 0].float())
         pooled["top mode mass"].append(result.ambiguity.mode_mass[:, 0].float())
-        pooled["distinct margin"].append(margin.float())
-        pooled["distinct margin x T"].append((margin * result.temperature).float())
+        pooled["distinct margin"].append((confidence / result.temperature).float())
+        pooled["distinct margin x T"].append(confidence.float())  # PoseResult.confidence
         pooled["fit"].append(-result.distances.gather(1, top1)[:, 0].float())
         pooled["unflagged"].append((~result.ambiguity.is_ambiguous).float())
         pooled["modes"].append(result.ambiguity.num_modes)

@@ -24,7 +24,7 @@ from torch import Tensor
 
 from nope_pl.geometry import Symmetry, relative_rotation
 from nope_pl.metrics.functional import pose_error_deg_from_symmetry
-from nope_pl.retrieval import DISTINCT_POOL, MatchResult, distinct_candidates
+from nope_pl.retrieval import DISTINCT_POOL, MatchResult, distinct_candidates, distinct_confidence
 
 __all__ = ["GroundTruth", "PoseResult", "RefPoseSource", "camera_direction"]
 
@@ -157,16 +157,14 @@ class PoseResult:
 
     @property
     def confidence(self) -> float | None:
-        """How far to trust the top-1, higher is better: ``T * (log p(top-1) - log p(best
-        distinct alternative))``, the gap in latent distance (the ranking's score, two-way and
-        mirrored where they ran) between the top-1 and the best answer at least 30 degrees
-        away. Not a probability; chosen among six statistics by how well it separates right
-        from wrong answers on training categories' new objects (docs/results.md, "What the
-        distribution tells"). None without an alternative (fewer than two templates)."""
+        """How far to trust the top-1, higher is better: the gap in latent distance (the
+        ranking's score, two-way and mirrored where they ran) between the top-1 and the best
+        answer at least 30 degrees away (:func:`~nope_pl.retrieval.distinct_confidence`). Not
+        a probability. None without an alternative (fewer than two templates)."""
         if self.distinct_idx is None or len(self.distinct_idx) < 2:
             return None
         log_p = torch.log(self.prob.clamp_min(torch.finfo(self.prob.dtype).tiny))
-        return self.temperature * float(log_p[self.distinct_idx[0]] - log_p[self.distinct_idx[1]])
+        return float(distinct_confidence(log_p[None], self.distinct_idx[None], self.temperature)[0])
 
     @property
     def pred_idx(self) -> int:

@@ -39,6 +39,7 @@ __all__ = [
     "DISTINCT_POOL",
     "ViewpointGraph",
     "distinct_candidates",
+    "distinct_confidence",
     "find_modes",
     "summarize_ambiguity",
     "viewpoint_graph",
@@ -214,3 +215,17 @@ def distinct_candidates(
     keep = _greedy_separation(close, torch.ones(B, M, dtype=torch.bool, device=R.device), limit=k)
     rank = torch.arange(M, device=R.device).expand(B, M)
     return torch.where(keep, rank, rank + M).argsort(1)[:, :k]  # kept first, then the rest
+
+
+def distinct_confidence(log_prob: Tensor, distinct_idx: Tensor, temperature: Tensor | float) -> Tensor:
+    """(B,) how far to trust each top-1, higher is better: ``T * (log p(top-1) - log p(best
+    distinct alternative))``, i.e. the gap in the ranking's latent distance between the top-1
+    and the best answer at least 30 degrees from it. ``log_prob`` (B, N) over the templates,
+    ``distinct_idx`` (B, >= 2) template indices of the distinct hypotheses (the top-1 first, as
+    :func:`distinct_candidates` orders them), ``temperature`` (B,) or a scalar. Not a
+    probability: pose.json's ``confidence``, chosen among six statistics on training
+    categories' new objects (docs/results.md, "What the distribution tells")."""
+    if distinct_idx.dim() != 2 or distinct_idx.shape[1] < 2:
+        raise ValueError(f"distinct_idx must be (B, >=2), got {tuple(distinct_idx.shape)}")
+    pair = log_prob.gather(1, distinct_idx[:, :2].to(log_prob.device))
+    return (pair[:, 0] - pair[:, 1]) * torch.as_tensor(temperature, dtype=pair.dtype, device=pair.device)

@@ -227,3 +227,20 @@ def test_distinct_candidates_fill_up_in_rank_order_and_match_a_brute_force_loop(
         assert got[b].tolist() == expected
     with pytest.raises(ValueError, match="k must be in"):
         distinct_candidates(R, 13)
+
+
+def test_distinct_confidence_is_the_latent_distance_gap():
+    """log p = -d / T + const (a softmax of the negated distances), so T * (log p(top-1) -
+    log p(alternative)) is d(alternative) - d(top-1): the gap in the ranking's own units,
+    whatever T; pose.json's "confidence"."""
+    from nope_pl.retrieval.ambiguity import distinct_confidence
+
+    d = torch.tensor([[0.30, 0.10, 0.25, 0.90], [1.0, 2.0, 4.0, 3.0]])
+    T = torch.tensor([0.05, 0.7])
+    log_p = torch.log_softmax(-d / T[:, None], dim=-1)
+    idx = torch.tensor([[1, 2], [0, 3]])  # the top-1 then its best distinct alternative
+    expected = torch.tensor([0.25 - 0.10, 3.0 - 1.0])
+    assert torch.allclose(distinct_confidence(log_p, idx, T), expected, atol=1e-5)
+    assert torch.allclose(distinct_confidence(log_p, idx, 0.7)[1], expected[1], atol=1e-5)
+    with pytest.raises(ValueError, match="distinct_idx"):
+        distinct_confidence(log_p, idx[:, :1], T)
