@@ -174,7 +174,7 @@ def main() -> None:
     fig.savefig(HERE / "acc_vs_steps.png", dpi=110)
     # Table 1 (337 templates) against the steps, the 500-objects rows: the steps curves
     # themselves, the 13 categories alone (solid) and with the 2,000 composites (dashed)
-    fig, ax = plt.subplots(figsize=(7, 4.5))
+    fig, ax = plt.subplots(figsize=(9, 4.5))
     by_steps = sorted((r for r in rows if r.facts.objects == 500), key=lambda r: r.facts.steps)
     series = {"": [r for r in by_steps if r.extra is None],
               " (+ composites)": [r for r in by_steps if r.name not in EXTRA_DATA_ROWS
@@ -192,7 +192,7 @@ def main() -> None:
     ax.set_xticks(ticks, [f"{t:,}" for t in ticks], rotation=30)
     ax.minorticks_off()
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.01, 0.5))  # off the points
     fig.tight_layout()
     fig.savefig(HERE / "table1_vs_steps.png", dpi=110)
     print(f"plots in {HERE}")
