@@ -35,7 +35,8 @@ def _model_and_data_args(p: argparse.ArgumentParser, seed_help: str) -> None:
                    help="NOPE: also read those templates on both images flipped left-right "
                    f"(default: test's, {'on' if DEFAULT_MIRROR_PAIR else 'off'})")
     p.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
-    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--out", required=True, help="output directory (an interrupted sweep keeps its "
+                   "finished batches in OUT/partial/ and a re-run of the same command resumes there)")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -103,13 +104,17 @@ def _degradation(args) -> int:
     from nope_pl.atomic import atomic_write_json, atomic_write_text
     from nope_pl.reporting import table_to_csv, table_to_markdown
     from nope_pl.sweeps.degradation import DEGRADATIONS, evaluate_under_degradations
+    from nope_pl.sweeps.perturb import SweepProgress
     from nope_pl.viz.sweep_plot import plot_degradation_sweep
 
     models, datamodules = _load_models(args)
+    out = Path(args.out)
+    progress = SweepProgress(out / "partial", {})
     results = {name: evaluate_under_degradations(model, datamodules[name], args.split,
                                                  args.degradations, args.seed, args.device,
                                                  exposure_match=args.exposure_match, side=args.side,
-                                                 exposure_tolerance=args.exposure_tolerance)
+                                                 exposure_tolerance=args.exposure_tolerance,
+                                                 progress=progress)
                for name, model in models.items()}
     header = ["degradation", "what it imitates"]
     for name in models:
@@ -121,7 +126,6 @@ def _degradation(args) -> int:
             mean = results[name][deg].category_mean[1]
             row += [mean.acc_pct[30.0], mean.median_deg]
         rows.append(row)
-    out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_json(out / "degradation.json", {
         "split": args.split, "seed": args.seed, "checkpoints": args.ckpt,
@@ -142,6 +146,7 @@ def _degradation(args) -> int:
     atomic_write_text(out / "degradation.md", md)
     plot_degradation_sweep({name: {deg: r.category_mean[1].acc_pct[30.0] for deg, r in by.items()}
                             for name, by in results.items()}, out / "degradation.png")
+    progress.clear()
     print("\n" + md)
     print(f"sweep written to {out}/degradation.json, degradation.csv, degradation.md, degradation.png")
     return 0
@@ -154,13 +159,16 @@ def main(argv: list[str] | None = None) -> int:
     from nope_pl.atomic import atomic_write_json, atomic_write_text
     from nope_pl.reporting import table_to_csv, table_to_markdown
     from nope_pl.sweeps.occlusion import PAPER_TABLE2, run_occlusion_sweep
+    from nope_pl.sweeps.perturb import SweepProgress
     from nope_pl.viz.sweep_plot import plot_occlusion_sweep
 
     if any(not 0.0 <= r < 1.0 for r in args.ratios):
         raise SystemExit(f"--ratios must lie in [0, 1), got {args.ratios}")
     models, datamodules = _load_models(args)
-    result = run_occlusion_sweep(models, datamodules, args.split, args.ratios, args.seed, args.device)
     out = Path(args.out)
+    progress = SweepProgress(out / "partial", {})
+    result = run_occlusion_sweep(models, datamodules, args.split, args.ratios, args.seed, args.device,
+                                 progress)
     out.mkdir(parents=True, exist_ok=True)
     header, rows = result.table()
     atomic_write_json(out / "occlusion.json", {**result.to_json(), "checkpoints": args.ckpt,
@@ -172,6 +180,7 @@ def main(argv: list[str] | None = None) -> int:
           f"{table_to_markdown(header, rows)}\n")
     atomic_write_text(out / "occlusion.md", md)
     plot_occlusion_sweep(result, out / "occlusion.png", paper=PAPER_TABLE2)
+    progress.clear()
     print("\n" + md)
     print(f"sweep written to {out}/occlusion.json, occlusion.csv, occlusion.md, occlusion.png")
     return 0

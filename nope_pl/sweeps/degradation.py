@@ -48,7 +48,7 @@ from nope_pl.data.occlusion import occlusion_sample_ids
 from nope_pl.geometry import relative_rotation
 from nope_pl.lit.base import PoseModule
 from nope_pl.metrics import PoseErrorResult
-from nope_pl.sweeps.perturb import evaluate_query_variants
+from nope_pl.sweeps.perturb import SweepProgress, evaluate_query_variants
 
 __all__ = ["DEGRADATIONS", "ROLL_DEG", "SIDES", "camera_roll", "evaluate_under_degradations"]
 
@@ -181,12 +181,15 @@ def evaluate_under_degradations(
     exposure_match: bool = False,
     side: str = "query",
     exposure_tolerance: float = 1.0,
+    progress: SweepProgress | None = None,
 ) -> dict[str, PoseErrorResult]:
     """Top-1 errors of ``model`` on ``split`` for each named degradation (default: all).
 
     ``side``: ``query`` (default) or ``reference``, the image of each pair that is degraded.
     ``exposure_match``: each query is then matched to its reference's exposure (gains within
     ``[1 / exposure_tolerance, exposure_tolerance]`` left at 1).
+    ``progress``: resume an interrupted sweep (:class:`~nope_pl.sweeps.perturb.SweepProgress`;
+    these settings are added to its own).
     """
     names = list(DEGRADATIONS) if names is None else list(names)
     unknown = [n for n in names if n not in DEGRADATIONS]
@@ -215,5 +218,8 @@ def evaluate_under_degradations(
         return variant
 
     variants = {n: bind(DEGRADATIONS[n][1]) for n in names}
+    if progress is not None:
+        progress.settings = {**progress.settings, "seed": seed, "side": side,
+                             "exposure_match": exposure_match, "exposure_tolerance": exposure_tolerance}
     return evaluate_query_variants(model, datamodule, split, variants, device,
-                                   desc="degradation sweep")
+                                   desc="degradation sweep", progress=progress)

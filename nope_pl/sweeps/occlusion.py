@@ -17,7 +17,7 @@ from nope_pl.data.datamodule import PairDataModule
 from nope_pl.data.occlusion import GaussianNoiseOcclusion
 from nope_pl.lit.base import PoseModule
 from nope_pl.metrics import PoseErrorResult
-from nope_pl.sweeps.perturb import evaluate_query_variants
+from nope_pl.sweeps.perturb import SweepProgress, evaluate_query_variants
 
 __all__ = ["PAPER_TABLE2", "SweepResult", "run_occlusion_sweep"]
 
@@ -73,8 +73,10 @@ def evaluate_under_occlusion(
     ratios: list[float],
     seed: int = 0,
     device: str | torch.device = "cpu",
+    progress: SweepProgress | None = None,
 ) -> dict[float, PoseErrorResult]:
-    """Top-1 errors of ``model`` on ``split`` for every occlusion ratio."""
+    """Top-1 errors of ``model`` on ``split`` for every occlusion ratio (``progress``: resume
+    an interrupted sweep, :class:`~nope_pl.sweeps.perturb.SweepProgress`)."""
 
     def occluded(ratio: float):
         occluder = GaussianNoiseOcclusion(ratio=ratio, seed=seed)
@@ -85,8 +87,10 @@ def evaluate_under_occlusion(
 
         return variant
 
+    if progress is not None:
+        progress.settings = {**progress.settings, "seed": seed}
     return evaluate_query_variants(model, datamodule, split, {r: occluded(r) for r in ratios},
-                                   device, desc="occlusion sweep")
+                                   device, desc="occlusion sweep", progress=progress)
 
 
 def run_occlusion_sweep(
@@ -96,10 +100,11 @@ def run_occlusion_sweep(
     ratios: list[float],
     seed: int = 0,
     device: str | torch.device = "cpu",
+    progress: SweepProgress | None = None,
 ) -> SweepResult:
     """Evaluate every model on the same occluded queries of ``split``."""
     results = {
-        name: evaluate_under_occlusion(model, datamodules[name], split, ratios, seed, device)
+        name: evaluate_under_occlusion(model, datamodules[name], split, ratios, seed, device, progress)
         for name, model in models.items()
     }
     return SweepResult(list(ratios), split, results)

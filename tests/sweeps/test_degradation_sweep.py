@@ -110,3 +110,49 @@ def test_sweep_reference_side_and_exposure_match_end_to_end(tiny_ckpt, tiny_data
     assert data["side"] == "reference" and data["exposure_match"] is True
     assert list(data["models"]["tiny"]) == ["clean", "underexposed", "roll_8deg"]
     assert "Degraded references" in (out / "degradation.md").read_text()
+
+
+def test_an_interrupted_sweep_resumes_after_its_last_finished_batch(tiny_ckpt, tiny_dataset, tmp_path,
+                                                                    monkeypatch):
+    """A sweep killed in its second batch keeps the first in OUT/partial/; the same command
+    then computes the second batch only and writes the figures of an uninterrupted run."""
+    from nope_pl.lit.nope import NopeModule
+
+    args = ["sweep", "degradation", "--ckpt", str(tiny_ckpt), "--name", "tiny", "--data-root",
+            str(tiny_dataset), "--template-level", "0", "--batch-size", "25",  # 2 batches of 25 pairs
+            "--degradations", "clean", "jpeg_q20", "--two-way", "0"]
+    whole = tmp_path / "whole"
+    assert main(args + ["--out", str(whole)]) == 0
+    assert not (whole / "partial").exists()  # cleared once the figures are written
+
+    original, calls = NopeModule.predict_topk, []
+
+    def predict(self, *a, **k):
+        calls.append(1)
+        if interrupt_after is not None and len(calls) > interrupt_after:
+            raise KeyboardInterrupt
+        return original(self, *a, **k)
+
+    monkeypatch.setattr(NopeModule, "predict_topk", predict)
+    out = tmp_path / "resumed"
+    interrupt_after = 2  # two variants per batch: killed in the second batch
+    assert main(args + ["--out", str(out)]) == 130  # the CLI's exit code for an interrupt
+    assert len(list((out / "partial").glob("*.pt"))) == 1 and not (out / "degradation.json").exists()
+    calls.clear()
+    interrupt_after = None
+    assert main(args + ["--out", str(out)]) == 0
+    assert len(calls) == 2  # the second batch's two variants, nothing else recomputed
+    assert json.loads((out / "degradation.json").read_text())["models"] == \
+        json.loads((whole / "degradation.json").read_text())["models"]
+    assert not (out / "partial").exists()
+
+    # a changed sweep (another seed) does not reuse the progress of this one
+    seeded = tmp_path / "seeded"
+    interrupt_after = 2
+    calls.clear()
+    assert main(args + ["--out", str(seeded)]) == 130
+    interrupt_after, calls[:] = None, []
+    assert main(args + ["--seed", "1", "--out", str(seeded)]) == 0
+    assert len(calls) == 4  # both batches computed afresh
+    # the seed-0 sweep's progress is another sweep's: kept, for its own re-run
+    assert len(list((seeded / "partial").glob("*.pt"))) == 1

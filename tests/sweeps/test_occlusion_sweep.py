@@ -45,3 +45,4 @@ def test_sweep_runs_end_to_end_and_writes_table2(fake_dataset, tmp_path):
     assert (out / "occlusion.png").stat().st_size > 1000
     assert "| NOPE | acc30 |" in (out / "occlusion.md").read_text()
     assert (out / "occlusion.csv").read_text().startswith("model,metric,0,0.25")
+    assert not (out / "partial").exists()  # the per-batch progress is cleared once written
