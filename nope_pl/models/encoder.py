@@ -29,7 +29,7 @@ import torch
 from diffusers import AutoencoderKL
 from torch import nn
 
-__all__ = ["FrozenEncoder", "EMBEDDED_ENCODER_NAME", "embedded_encoder_dir"]
+__all__ = ["FrozenEncoder", "EMBEDDED_ENCODER_NAME", "embedded_encoder_dir", "update_with_weights"]
 
 #: Asset directory name of the shipped encoder under ``nope_pl/assets/encoder/``.
 EMBEDDED_ENCODER_NAME = "nope_small_kl"
@@ -98,6 +98,16 @@ def _load_autoencoder(pretrained: str, subfolder: str | None, dtype: torch.dtype
     return AutoencoderKL.from_pretrained(pretrained, **kwargs)
 
 
+
+def update_with_weights(h, state_dict: dict[str, torch.Tensor]) -> None:
+    """Feed a state dict to the hash ``h`` (``hashlib``): every tensor's name, dtype and bytes, in
+    the dict's order. The encoder's :attr:`~FrozenEncoder.fingerprint` and the sweeps' progress
+    files (:mod:`nope_pl.sweeps.perturb`) name weights this way."""
+    for name, tensor in state_dict.items():
+        h.update(name.encode())
+        h.update(str(tensor.dtype).encode())
+        h.update(tensor.detach().cpu().contiguous().reshape(-1).view(torch.uint8).numpy().tobytes())
+
 class FrozenEncoder(nn.Module):
     """A frozen ``AutoencoderKL``: images in [0, 1] <-> scaled latents.
 
@@ -164,10 +174,7 @@ class FrozenEncoder(nn.Module):
         h = hashlib.sha256()
         config = {k: v for k, v in dict(self.vae.config).items() if not k.startswith("_")}
         h.update(json.dumps(config, sort_keys=True, default=str).encode())
-        for name, tensor in self.vae.state_dict().items():
-            h.update(name.encode())
-            h.update(str(tensor.dtype).encode())
-            h.update(tensor.detach().cpu().contiguous().view(torch.uint8).numpy().tobytes())
+        update_with_weights(h, self.vae.state_dict())
         return h.hexdigest()[:16]
 
     # --- encode / decode -----------------------------------------------------------------------

@@ -109,7 +109,7 @@ def _degradation(args) -> int:
 
     models, datamodules = _load_models(args)
     out = Path(args.out)
-    progress = SweepProgress(out / "partial", {})
+    progress = SweepProgress(out / "partial")
     results = {name: evaluate_under_degradations(model, datamodules[name], args.split,
                                                  args.degradations, args.seed, args.device,
                                                  exposure_match=args.exposure_match, side=args.side,
@@ -166,7 +166,7 @@ def main(argv: list[str] | None = None) -> int:
         raise SystemExit(f"--ratios must lie in [0, 1), got {args.ratios}")
     models, datamodules = _load_models(args)
     out = Path(args.out)
-    progress = SweepProgress(out / "partial", {})
+    progress = SweepProgress(out / "partial")
     result = run_occlusion_sweep(models, datamodules, args.split, args.ratios, args.seed, args.device,
                                  progress)
     out.mkdir(parents=True, exist_ok=True)

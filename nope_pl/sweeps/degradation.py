@@ -188,8 +188,7 @@ def evaluate_under_degradations(
     ``side``: ``query`` (default) or ``reference``, the image of each pair that is degraded.
     ``exposure_match``: each query is then matched to its reference's exposure (gains within
     ``[1 / exposure_tolerance, exposure_tolerance]`` left at 1).
-    ``progress``: resume an interrupted sweep (:class:`~nope_pl.sweeps.perturb.SweepProgress`;
-    these settings are added to its own).
+    ``progress``: resume an interrupted sweep (:class:`~nope_pl.sweeps.perturb.SweepProgress`).
     """
     names = list(DEGRADATIONS) if names is None else list(names)
     unknown = [n for n in names if n not in DEGRADATIONS]
@@ -218,8 +217,7 @@ def evaluate_under_degradations(
         return variant
 
     variants = {n: bind(DEGRADATIONS[n][1]) for n in names}
-    if progress is not None:
-        progress.settings = {**progress.settings, "seed": seed, "side": side,
-                             "exposure_match": exposure_match, "exposure_tolerance": exposure_tolerance}
     return evaluate_query_variants(model, datamodule, split, variants, device,
-                                   desc="degradation sweep", progress=progress)
+                                   desc="degradation sweep", progress=progress,
+                                   settings={"seed": seed, "side": side, "exposure_match": exposure_match,
+                                             "exposure_tolerance": exposure_tolerance})

@@ -87,10 +87,9 @@ def evaluate_under_occlusion(
 
         return variant
 
-    if progress is not None:
-        progress.settings = {**progress.settings, "seed": seed}
     return evaluate_query_variants(model, datamodule, split, {r: occluded(r) for r in ratios},
-                                   device, desc="occlusion sweep", progress=progress)
+                                   device, desc="occlusion sweep", progress=progress,
+                                   settings={"seed": seed})
 
 
 def run_occlusion_sweep(

@@ -29,6 +29,7 @@ from nope_pl.data.datamodule import PairDataModule
 from nope_pl.data.occlusion import occlusion_sample_ids
 from nope_pl.lit.base import PoseModule
 from nope_pl.metrics import PoseErrorMetric, PoseErrorResult
+from nope_pl.models.encoder import update_with_weights
 from nope_pl.progress import progress_iter
 
 __all__ = ["QueryVariant", "SweepProgress", "evaluate_query_variants"]
@@ -39,12 +40,10 @@ QueryVariant = Callable[[PairBatch, torch.Tensor], PairBatch]
 
 @dataclass
 class SweepProgress:
-    """Where a sweep keeps its per-batch progress, and the settings its variants capture that
-    the loop cannot see (seed, degraded side, ...; JSON-able). ``files`` lists the progress
-    files written, for :meth:`clear` once the sweep's own outputs are on disk."""
+    """Where a sweep keeps its per-batch progress. ``files`` lists the progress files written,
+    for :meth:`clear` once the sweep's own outputs are on disk."""
 
     directory: Path
-    settings: Mapping[str, object]
     files: list[Path] = field(default_factory=list)
 
     def clear(self) -> None:
@@ -54,22 +53,16 @@ class SweepProgress:
             self.directory.rmdir()
 
 
-def _weights_digest(model: torch.nn.Module) -> str:
-    h = hashlib.sha1()
-    for name, t in sorted(model.state_dict().items()):
-        t = t.detach().cpu()
-        h.update(f"{name}:{t.dtype}:{tuple(t.shape)}".encode())
-        h.update(t.contiguous().reshape(-1).view(torch.uint8).numpy().tobytes())
-    return h.hexdigest()
-
-
 def _progress_file(progress: SweepProgress, model: PoseModule, desc: str, split: str,
-                   variants: Mapping[object, QueryVariant], loader) -> Path:
+                   variants: Mapping[object, QueryVariant], settings: Mapping[str, object],
+                   loader) -> Path:
     options = model.evaluation_options() if hasattr(model, "evaluation_options") else {}
+    weights = hashlib.sha1()
+    update_with_weights(weights, model.state_dict())
     identity = {"desc": desc, "split": split, "variants": [repr(k) for k in variants],
                 "batches": len(loader), "batch_size": loader.batch_size,
-                "settings": dict(progress.settings), "evaluation": options,
-                "weights": _weights_digest(model), "class": type(model).__name__}
+                "settings": dict(settings), "evaluation": options,
+                "weights": weights.hexdigest(), "class": type(model).__name__}
     digest = hashlib.sha1(json.dumps(identity, sort_keys=True, default=str).encode()).hexdigest()[:16]
     slug = desc.replace(" ", "_")
     return progress.directory / f"{slug}-{type(model).__name__}-{digest}.pt"
@@ -84,10 +77,13 @@ def evaluate_query_variants(
     device: str | torch.device = "cpu",
     desc: str = "sweep",
     progress: SweepProgress | None = None,
+    settings: Mapping[str, object] | None = None,
 ) -> dict[object, PoseErrorResult]:
     """Top-1 errors of ``model`` on ``split`` for every variant (keyed as ``variants``).
 
-    ``progress``: resume from (and write) a per-batch progress file (module docstring)."""
+    ``progress``: resume from (and write) a per-batch progress file (module docstring);
+    ``settings``: what the variants capture that the loop cannot see (seed, degraded side,
+    ...; JSON-able), part of that file's name."""
     model = model.to(device).eval()
     keys = list(variants)
     metrics = {key: PoseErrorMetric(datamodule.split_categories(split), topk=(1,),
@@ -99,7 +95,7 @@ def evaluate_query_variants(
     done: dict = {"batches": 0, "category": [], "errors": [[] for _ in keys]}
     path = None
     if progress is not None:
-        path = _progress_file(progress, model, desc, split, variants, loader)
+        path = _progress_file(progress, model, desc, split, variants, settings or {}, loader)
         progress.files.append(path)
         if path.exists():
             done = torch.load(path, map_location="cpu", weights_only=True)

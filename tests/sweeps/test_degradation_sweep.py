@@ -151,7 +151,8 @@ def test_an_interrupted_sweep_resumes_after_its_last_finished_batch(tiny_ckpt, t
     interrupt_after = 2
     calls.clear()
     assert main(args + ["--out", str(seeded)]) == 130
-    interrupt_after, calls[:] = None, []
+    interrupt_after = None
+    calls.clear()
     assert main(args + ["--seed", "1", "--out", str(seeded)]) == 0
     assert len(calls) == 4  # both batches computed afresh
     # the seed-0 sweep's progress is another sweep's: kept, for its own re-run
