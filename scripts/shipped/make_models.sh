@@ -141,10 +141,6 @@ shipped_sweep degradation
 #    template-settings comparison's "nothing known, no head" row (the setting reads no head).
 settings_run reference_frame '[reference_frame]'
 
-# 8. Nothing known of the reference, without the query's elevation: hint vs estimated.
-settings_run settings '[reference_frame_hint, reference_frame_estimated]'
-# 8b. pose's marginal without the query's elevation (three hypotheses).
-settings_run marginal '[reference_frame_marginal]'
 # 9. nope_protocol on the cluttered synthetic BOP set (docs/bop.md): the paper's box crop and the
 #    true visible mask; the ranking pose uses. The CAD-template and prior rows do not use the
 #    U-Net: the same figures for every weights (a check that the scenes are the same).
@@ -166,4 +162,8 @@ for run in nope_protocol:unseen nope_general:unseen nope_protocol:novel_instance
 done
 [ -f "$OUT/ambiguity_no_images_unseen.json" ] || "$PY" scripts/ambiguity_check.py --split unseen \
   --baseline-only --out "$OUT/ambiguity_no_images_unseen.json"
+# 11. Nothing known of the reference, without the query's elevation: hint vs estimated.
+settings_run settings '[reference_frame_hint, reference_frame_estimated]'
+# 11b. pose's marginal without the query's elevation (three hypotheses).
+settings_run marginal '[reference_frame_marginal]'
 echo "shipped models and their figures: nope_pl/assets/models/, $OUT/"
