@@ -98,7 +98,6 @@ def _load_autoencoder(pretrained: str, subfolder: str | None, dtype: torch.dtype
     return AutoencoderKL.from_pretrained(pretrained, **kwargs)
 
 
-
 def update_with_weights(h, state_dict: dict[str, torch.Tensor]) -> None:
     """Feed a state dict to the hash ``h`` (``hashlib``): every tensor's name, dtype and bytes, in
     the dict's order. The encoder's :attr:`~FrozenEncoder.fingerprint` and the sweeps' progress
@@ -107,6 +106,7 @@ def update_with_weights(h, state_dict: dict[str, torch.Tensor]) -> None:
         h.update(name.encode())
         h.update(str(tensor.dtype).encode())
         h.update(tensor.detach().cpu().contiguous().reshape(-1).view(torch.uint8).numpy().tobytes())
+
 
 class FrozenEncoder(nn.Module):
     """A frozen ``AutoencoderKL``: images in [0, 1] <-> scaled latents.
