@@ -5,7 +5,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 PY="${PY:-.venv/bin/python}"
-ROW=objects500+composites+steps20.8x
+ROW=objects500+composites+steps41.6x
 PROTOCOL_CKPT="runs/scaling/$ROW/nope/version_0/checkpoints/last.ckpt"
 GENERAL_CKPT=runs/nope_general/nope/version_0/checkpoints/last.ckpt
 OUT=docs/results/shipped
@@ -76,10 +76,11 @@ shipped_sweep() {
     --data-root data/quickstart --out "$OUT/$1"
 }
 
-# 1. nope_protocol: 500 objects / category + 2,000 random composites, 50,400 steps (the data
-#    the held-out-category cross-validation adopted, the steps doubled by the rule of 2026-12-20
-#    in docs/results.md, both fixed before their test figures were known); the last checkpoint,
-#    no selection on the unseen categories (run_row.sh renders the composites it trains on).
+# 1. nope_protocol: 500 objects / category + 2,000 random composites, 100,800 steps (the data
+#    the held-out-category cross-validation adopted, the steps doubled by the rules of
+#    2026-12-20 and 2026-12-21 in docs/results.md, each fixed before its test figures were
+#    known); the last checkpoint, no selection on the unseen categories (run_row.sh renders the
+#    composites it trains on; about 10 h on a 2-core CPU where the row is not trained yet).
 [ -f "docs/results/scaling/${ROW}_table1.md" ] || bash scripts/scaling/run_row.sh "$ROW"
 if [ ! -f nope_pl/assets/models/nope_protocol/table1.md ]; then
   row_configs "$ROW"  # the row's configs, as run_row.sh composes them
