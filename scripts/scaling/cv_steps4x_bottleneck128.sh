@@ -10,6 +10,6 @@
 #   nohup bash scripts/scaling/cv_steps4x_bottleneck128.sh > runs/unet_cv/steps4x_bottleneck128.log 2>&1 &
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-BASE=objects500+composites+steps4x ROW=objects500+composites+steps2x+steps4x
-if [ "${FAMILIES:-0}" = 1 ]; then BASE+=+framed_bilateral ROW+=+framed_bilateral; fi
-exec bash scripts/scaling/cv_against_record.sh "$BASE+bottleneck128" "$ROW+bottleneck128" "$BASE"
+BASE=objects500+composites+steps4x
+if [ "${FAMILIES:-0}" = 1 ]; then BASE+=+framed_bilateral; fi
+exec bash scripts/scaling/cv_against_record.sh "$BASE" configs/scaling/bottleneck128.yaml

@@ -6,9 +6,9 @@
 # (quickstart + objects500 + composites + steps2x + steps4x, as scripts/scaling/cv_steps4x.sh
 # composed them) the candidate's extend by the one overlay. Renders the two families first if
 # missing (about 2 min each); then about 50 min per fold on a 2-core CPU, checkpoints every 200
-# steps; resumable (scripts/scaling/cv_against_record.sh).
+# steps; resumable (scripts/scaling/cv_against_record.sh, the configs read from the baseline's
+# record).
 #   nohup bash scripts/scaling/cv_steps4x_framed_bilateral.sh > runs/unet_cv/steps4x_framed_bilateral.log 2>&1 &
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-exec bash scripts/scaling/cv_against_record.sh objects500+composites+steps4x+framed_bilateral \
-  objects500+composites+steps2x+steps4x+framed_bilateral objects500+composites+steps4x
+exec bash scripts/scaling/cv_against_record.sh objects500+composites+steps4x configs/scaling/framed_bilateral.yaml
