@@ -87,7 +87,7 @@ def plot_curve(candidate: str, records: dict[str, dict]) -> None:
         w = csv.writer(f)
         w.writerow(["recipe", "fold", "step", "held_out_top1_acc30"])
         w.writerows(rows)
-    fig, ax = plt.subplots(figsize=(7, 4.2))
+    fig, ax = plt.subplots(figsize=(8.5, 4.2))
     colours = ["tab:blue", "tab:orange", "tab:green", "tab:red"]
     for name, style in ((base, "--"), (candidate, "-")):
         for k in range(4):
@@ -99,8 +99,8 @@ def plot_curve(candidate: str, records: dict[str, dict]) -> None:
                                                                 if n == name and kk == k) for k in range(4)))
     ax.set_xlabel("training step")
     ax.set_ylabel("held-out categories, top-1 Acc30 (%)")
-    ax.set_title(f"{candidate} (solid) vs {base} (dashed)", fontsize=9)
-    ax.legend(fontsize=6, ncol=2)
+    ax.set_title(f"{candidate} (solid)\nvs {base} (dashed)", fontsize=9)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(HERE / f"{candidate}_curve.png", dpi=120)
