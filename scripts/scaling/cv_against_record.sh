@@ -7,6 +7,7 @@
 # families the configs name are rendered first (render_extra_roots in scripts/scaling/rows.sh,
 # a complete render is a no-op). Resumable (scripts/scaling/category_cv.py: a recorded fold is
 # skipped, an interrupted one resumes from its last.ckpt).
+# ONLY="0 3" runs those folds only (the summary is marked incomplete until all four are).
 #   bash scripts/scaling/cv_against_record.sh BASELINE OVERLAY.yaml
 #   e.g. bash scripts/scaling/cv_against_record.sh objects500+composites+steps4x configs/scaling/framed_bilateral.yaml
 set -euo pipefail
@@ -31,4 +32,5 @@ PYEOF
 read -ra BASE <<< "$BASE_ARGS"
 source scripts/scaling/rows.sh
 render_extra_roots "${BASE[@]}" --config "$OVERLAY"
-exec "$PY" scripts/scaling/category_cv.py "$NAME" "${BASE[@]}" --config "$OVERLAY"
+read -ra ONLY_ARGS <<< "${ONLY:+--only $ONLY}"
+exec "$PY" scripts/scaling/category_cv.py "$NAME" "${BASE[@]}" --config "$OVERLAY" "${ONLY_ARGS[@]}"
