@@ -7,7 +7,8 @@ Reads every record ``docs/results/unet_cv/<recipe>.json`` (written by
 ``scripts/scaling/category_cv.py``). A candidate's baseline is the recorded recipe whose configs
 are the candidate's without its last overlay (how ``scripts/scaling/cv_candidate.sh`` composes
 them). For each candidate: the change of held-out top-1 Acc30 against its baseline on each fold
-(dots) and their mean (bar), beside the adoption rule's +1.0 point. Writes
+(dots) and their mean (bar), beside the adoption rule's +1.0 point (seed re-runs are left out:
+they measure training noise, not a factor). Writes
 ``docs/results/unet_cv/candidates.png`` and prints the numbers it drew.
 
 ``--curve CANDIDATE``: the held-out top-1 Acc30 of every validation of the candidate's folds
@@ -115,7 +116,10 @@ def main(argv: list[str] | None = None) -> int:
     if a.curve:
         plot_curve(a.curve, records)
         return 0
-    rows = candidates(records)
+    # a seed re-run (last overlay configs/scaling/seed*.yaml) measures training noise, not a
+    # factor: it is read in docs/results.md ("Training noise of one fold"), not drawn as a candidate
+    rows = [row for row in candidates(records)
+            if not Path(records[row[0]]["configs"][-1]).name.startswith("seed")]
     if not rows:
         raise SystemExit(f"{HERE}: no candidate with a recorded baseline")
     fig, ax = plt.subplots(figsize=(8, 0.55 * len(rows) + 1.6))
