@@ -90,8 +90,11 @@ def plot_curve(candidate: str, records: dict[str, dict]) -> None:
         w.writerows(rows)
     fig, ax = plt.subplots(figsize=(8.5, 4.2))
     colours = ["tab:blue", "tab:orange", "tab:green", "tab:red"]
+    # only the folds the candidate has (a partial one, e.g. a seed re-run of one fold, is drawn
+    # against those folds of its baseline alone)
+    folds = sorted({k for n, k, _, _ in rows if n == candidate})
     for name, style in ((base, "--"), (candidate, "-")):
-        for k in range(4):
+        for k in folds:
             pts = sorted((s, a) for n, kk, s, a in rows if n == name and kk == k)
             if pts:
                 ax.plot(*zip(*pts, strict=True), style, marker="o", color=colours[k], ms=4,
