@@ -14,7 +14,7 @@ they measure training noise, not a factor). Writes
 ``--curve CANDIDATE``: the held-out top-1 Acc30 of every validation of the candidate's folds
 and of its baseline's against the step (for a steps factor: where the curve goes), read from the
 folds' ``metrics.csv`` under ``runs/unet_cv/`` and written to ``<candidate>_curve.csv`` (committed:
-``--curve`` redraws from it when ``runs/`` is gone; a baseline whose runs are gone is read from
+``--curve`` redraws a fold from it when that fold's runs are gone; a baseline whose runs are gone is read from
 its own committed ``<baseline>_curve.csv``) and ``<candidate>_curve.png``.
 """
 
@@ -77,11 +77,15 @@ def plot_curve(candidate: str, records: dict[str, dict]) -> None:
         raise SystemExit(f"{candidate}: no record with a recorded baseline in {HERE}")
     table = HERE / f"{candidate}_curve.csv"
     rows = []
-    for name in (base, candidate):  # from the runs; else from a committed table that has them
-        got = [(name, k, step, acc) for k, step, acc in fold_curves(name)]
+    for name in (base, candidate):
+        # fold by fold: from the runs; else from a committed table that has the fold (a study
+        # that spans machines has some folds' runs here and the others' only in git)
+        live = [(name, k, step, acc) for k, step, acc in fold_curves(name)]
+        kept = []
         for committed in (table, HERE / f"{name}_curve.csv"):
-            got = got or [row for row in committed_curve(committed) if row[0] == name]
-        rows += got
+            kept = kept or [row for row in committed_curve(committed) if row[0] == name]
+        live_folds = {row[1] for row in live}
+        rows += sorted(live + [row for row in kept if row[1] not in live_folds])
     if not rows:
         raise SystemExit(f"no metrics.csv under runs/unet_cv/ for {candidate} or {base}, and no {table}")
     with table.open("w", newline="") as f:
