@@ -78,7 +78,8 @@ def build_render_parser() -> argparse.ArgumentParser:
         choices=SOURCES,
         help="mesh source (default procedural; composite: random upright composites of "
         "primitives stacked on a base, framed: random composites raised on legs, a pedestal or "
-        "runners, bilateral: random mirror-symmetric composites with unlike ends; each a shape "
+        "runners, bilateral: random mirror-symmetric composites with unlike ends, faced: plain "
+        "bodies whose front carries the details; each a shape "
         "family that is no benchmark category, one category of its name, with "
         "--train-categories all)",
     )

@@ -100,7 +100,7 @@ def build_mesh(mesh_source: dict) -> tuple[trimesh.Trimesh, Symmetry | None]:
     if kind == "procedural":
         obj = CATEGORIES[mesh_source["category_name"]].generate(int(mesh_source["seed"]))
         return obj.mesh, obj.symmetry
-    if kind in COMPOSITE_FAMILIES:  # composite, framed, bilateral
+    if kind in COMPOSITE_FAMILIES:  # composite, framed, bilateral, faced
         return COMPOSITE_FAMILIES[kind](int(mesh_source["seed"])), Symmetry()
     if kind == "mirror":  # `python -m nope_pl mirror`: the inner source reflected across x-z
         from nope_pl.render.mirror import OBJECT_MIRROR, mirror_axis
@@ -238,7 +238,7 @@ COMPOSITE_CATEGORY = "composite"
 def composite_sources(family: str = COMPOSITE_CATEGORY) -> dict[str, list[ObjectSource]]:
     """A family of random composites of primitives (:mod:`nope_pl.render.procedural.composite`:
     ``composite``, stacked on a flat base; ``framed``, raised on legs, a pedestal or runners;
-    ``bilateral``, mirror-symmetric with unlike ends) as
+    ``bilateral``, mirror-symmetric with unlike ends; ``faced``, a plain body with a detailed front) as
     one category of the family's name: a shape family that is no benchmark category, for
     training (``render --source FAMILY --train-categories all``)."""
     if family not in COMPOSITE_FAMILIES:

@@ -3,7 +3,7 @@
 #                             configs/scaling/<part>.yaml for each `+`-joined part, left to
 #                             right ("quickstart" alone is the baseline row, no overlay)
 #   render_family FAMILY...   the 2,000 training objects of each extra shape family (`render
-#                             --source composite|framed|bilateral`) in data/<FAMILY>_train, the
+#                             --source composite|framed|bilateral|faced`) in data/<FAMILY>_train, the
 #                             folder the overlays name; a complete render is a no-op, an
 #                             interrupted one resumes
 #   render_extra_roots ARGS...  render_family for each family the composed configs (`--config
@@ -34,6 +34,7 @@ render_extra_roots() {
   families=$("${PY:-.venv/bin/python}" - "$@" <<'PYEOF'
 import sys
 import yaml
+from nope_pl.render.procedural.composite import COMPOSITE_FAMILIES
 args, roots = sys.argv[1:], []
 for flag, path in zip(args, args[1:]):
     if flag == "--config":
@@ -42,7 +43,7 @@ for flag, path in zip(args, args[1:]):
 for root in roots:
     name = root.rstrip("/").split("/")[-1]
     family = name[: -len("_train")]
-    if root == f"data/{name}" and name.endswith("_train") and family in ("composite", "framed", "bilateral"):
+    if root == f"data/{name}" and name.endswith("_train") and family in COMPOSITE_FAMILIES:
         print(family)
 PYEOF
   ) || return 2

@@ -259,7 +259,7 @@ def test_framed_composites_are_raised_off_the_ground(tmp_path):
         stacked.append(np.nanmean(_underside_heights(composite_object(seed)) > 0.1))
     assert min(raised) > 0.3 and np.mean(raised) > 0.5, raised  # a gap under the object (0.62)
     assert np.mean(stacked) < 0.25, stacked  # a composite stands on its base (0.14)
-    assert set(COMPOSITE_FAMILIES) == {"composite", "framed", "bilateral"}
+    assert set(COMPOSITE_FAMILIES) == {"composite", "framed", "bilateral", "faced"}
     out = render_dataset(tmp_path / "ds", {"train": 2}, image_size=32, workers=0, splits=["train"],
                          source="framed", train_categories="all", progress=False)
     records = json.loads((out / "train" / METADATA_NAME).read_text())
@@ -304,3 +304,43 @@ def test_bilateral_composites_are_mirror_symmetric_with_unlike_ends(tmp_path):
     assert [r["category_name"] for r in records] == ["bilateral"] * 2
     np.testing.assert_array_equal(load_record_mesh(records[0]).vertices,
                                   bilateral_object(records[0]["mesh_source"]["seed"]).vertices)
+
+
+def test_faced_composites_have_a_front_only_their_details_tell(tmp_path):
+    """`--source faced`: in its design frame the body of a faced object is the same under
+    x -> -x (its outline from behind is its outline from the front, mirrored), while the front
+    details stand out of the +x face in colours far from the body's (value apart by 0.3 or
+    more): a front view and a back view differ by the details alone. The object is then turned
+    about +z at random and normalised like every family; a pure function of the seed."""
+    from nope_pl.render.procedural.composite import faced_assembly, faced_object
+    from nope_pl.render.procedural.textures import Solid, Stripes
+
+    np.testing.assert_array_equal(faced_object(7).vertices, faced_object(7).vertices)
+    fronts = []
+    for seed in range(12):
+        m = faced_object(seed)
+        lo, hi = m.bounds
+        np.testing.assert_allclose((lo + hi) / 2, 0.0, atol=1e-6)
+        assert np.linalg.norm(hi - lo) == pytest.approx(1.0, abs=1e-6)
+        asm = faced_assembly(np.random.default_rng([seed, 0xFA, 0xCE]))  # the same stream, before the turn
+        body = next(p for p in asm.parts if p.name == "body")
+        v = body.geom.vertices
+        mirrored = v * [-1.0, 1.0, 1.0]
+        gap = np.linalg.norm(mirrored[:, None] - v[None], axis=-1).min(1)  # each mirrored vertex's nearest
+        assert gap.max() < 1e-4, seed  # the body is its own mirror image across x = 0 (to the sampling)
+        front = [p for p in asm.parts if p.name.startswith("front")]
+        assert 1 <= len(front) <= 4, seed
+        body_value = max(body.texture.colour)
+        for part in front:
+            assert part.geom.vertices[:, 0].max() > v[:, 0].max() * 0.9 - 1e-9, (seed, part.name)  # on the +x face
+            assert part.geom.vertices[:, 0].min() > 0.0, (seed, part.name)  # nothing of it behind
+            assert isinstance(part.texture, Solid | Stripes)
+            assert abs(max(part.texture.colour) - body_value) >= 0.3, (seed, part.name)
+        fronts.append(len(front))
+    assert len(set(fronts)) > 1  # the number of details varies
+    out = render_dataset(tmp_path / "ds", {"train": 2}, image_size=32, workers=0, splits=["train"],
+                         source="faced", train_categories="all", progress=False)
+    records = json.loads((out / "train" / METADATA_NAME).read_text())
+    assert [r["category_name"] for r in records] == ["faced"] * 2
+    np.testing.assert_array_equal(load_record_mesh(records[0]).vertices,
+                                  faced_object(records[0]["mesh_source"]["seed"]).vertices)

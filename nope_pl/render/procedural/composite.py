@@ -26,8 +26,18 @@ the mirror image of the other side, and its front is not its back: the view turn
 about the vertical is the reference's mirror image, a rule the U-Net can learn on shapes of no
 benchmark category.
 
-``composite_object(seed)``, ``framed_object(seed)`` and ``bilateral_object(seed)`` are pure
-functions of the seed (separate random streams): the mesh is normalised like every procedural object (+z up, bbox
+A fourth grammar, ``faced_object`` (``render --source faced``), makes objects whose outline
+does not tell the front from the back: a plain body (a box, a rounded block, a drum or a
+near-round lathe profile, symmetric under x -> -x, sometimes on four small feet) whose front
+face at +x carries 1-4 details in colours far from the body's (a large one first: a panel, a
+speaker cone, a grille or a frame; then knobs, smaller panels, a handle bar), the back and the
+sides at most one plain detail each in the body's own hue, sometimes a part on top; the whole
+turned about +z at random. Seen from behind it has the front's silhouette mirrored and none of
+its details: what tells a front view from a back view is what is on the surface, the cue the
+U-Net misses in a front/back flip of a box-like object (a cabinet, a loudspeaker, a display).
+
+``composite_object(seed)``, ``framed_object(seed)``, ``bilateral_object(seed)`` and
+``faced_object(seed)`` are pure functions of the seed (separate random streams): the mesh is normalised like every procedural object (+z up, bbox
 centre at the origin, bbox diagonal 1). :data:`COMPOSITE_FAMILIES` maps each family's name (its
 ``--source`` and its one category) to its generator.
 """
@@ -47,14 +57,17 @@ from nope_pl.render.procedural.shapes import (
     ellipsoid,
     frustum,
     lathe,
+    prism,
     rotation_x,
     rotation_y,
     rotation_z,
+    superellipse,
     tube,
 )
 from nope_pl.render.procedural.textures import (
     Bands,
     Checker,
+    Colour,
     Grain,
     Solid,
     Stripes,
@@ -62,7 +75,7 @@ from nope_pl.render.procedural.textures import (
     random_colour,
 )
 
-__all__ = ["COMPOSITE_FAMILIES", "bilateral_object", "composite_object", "framed_object"]
+__all__ = ["COMPOSITE_FAMILIES", "bilateral_object", "composite_object", "faced_object", "framed_object"]
 
 _KINDS = ("box", "cylinder", "frustum", "ellipsoid", "lathe")
 _BASE_KINDS = ("box", "cylinder", "frustum", "lathe")  # a flat bottom: the object stands
@@ -279,5 +292,126 @@ def bilateral_object(seed: int) -> trimesh.Trimesh:
     return asm.to_mesh()
 
 
+_FACED_BODIES = ("box", "box", "rounded", "drum", "lathe")
+_FACE_DETAILS = ("panel", "panel", "knobs", "cone", "grille", "frame", "bar")
+_LARGE_DETAILS = ("panel", "panel", "cone", "grille", "frame")
+
+
+def _contrasting_texture(rng: np.random.Generator, body: Colour) -> Texture:
+    """A solid colour (or, a quarter of the time, a two-colour pattern) whose value (HSV) is at
+    least 0.35 from the body's: a detail that shows at 64 px."""
+    v_body = max(body)
+    val = (0.05, v_body - 0.35) if v_body > 0.55 else (v_body + 0.35, 1.0)
+    colour = random_colour(rng, sat=(0.0, 1.0), val=val)
+    if rng.uniform() < 0.75:
+        return Solid(colour=colour)
+    return Stripes(colour=colour, colour2=random_colour(rng, sat=(0.0, 1.0), val=val),
+                   axis=(0.0, 0.0, 1.0), period=rng.uniform(0.04, 0.12))
+
+
+def _face_detail(rng: np.random.Generator, kind: str, x0: float, wy: float, h: float, z_mid: float,
+                 large: bool = False) -> Geom:
+    """One detail standing out of the face x = ``x0`` (outward +x) of a body ``wy`` wide and
+    ``h`` tall, centred on the face's height ``z_mid``: what a front carries (a screen, a door,
+    knobs, a speaker cone, a grille, a frame, a handle bar); ``large``: half the face or more."""
+    lo = 0.5 if large else 0.25
+    sy, sz = wy * rng.uniform(lo, 0.9), h * rng.uniform(lo, 0.85)
+    y = rng.uniform(-0.5, 0.5) * (wy - sy)
+    z = z_mid + rng.uniform(-0.5, 0.5) * (h - sz)
+    t = rng.uniform(0.015, 0.05)
+    if kind == "panel":
+        return box((t, sy, sz), (x0 + t / 2, y, z))
+    if kind == "knobs":  # a row of 1-4 short cylinders along x
+        n, r = int(rng.integers(1, 5)), min(wy, h) * rng.uniform(0.04, 0.09)
+        ys = y + (np.arange(n) - (n - 1) / 2) * r * rng.uniform(2.5, 4.0)
+        return Geom.concatenate([cylinder(r, (x0 - 0.01, yk, z), (x0 + r * rng.uniform(0.5, 1.5), yk, z), 16)
+                                 for yk in ys])
+    if kind == "cone":  # a speaker cone or a lens: a wide disc narrowing outwards
+        r = min(sy, sz) / 2
+        return frustum(r, r * rng.uniform(0.3, 0.8), (x0 - 0.01, y, z), (x0 + r * rng.uniform(0.2, 0.6), y, z))
+    if kind == "grille":  # 3-6 bars across the face
+        n = int(rng.integers(3, 7))
+        zs = z + (np.arange(n) - (n - 1) / 2) * sz / n
+        return Geom.concatenate([box((t, sy, sz / n * 0.45), (x0 + t / 2, y, zk)) for zk in zs])
+    if kind == "frame":  # the rim of a door or a screen
+        w = min(sy, sz) * rng.uniform(0.08, 0.18)
+        return Geom.concatenate([
+            box((t, sy, w), (x0 + t / 2, y, z + (sz - w) / 2)), box((t, sy, w), (x0 + t / 2, y, z - (sz - w) / 2)),
+            box((t, w, sz), (x0 + t / 2, y + (sy - w) / 2, z)), box((t, w, sz), (x0 + t / 2, y - (sy - w) / 2, z)),
+        ])
+    # bar: a handle standing off the face on two posts, upright or across
+    gap, r = rng.uniform(0.04, 0.12), rng.uniform(0.01, 0.03)
+    if rng.uniform() < 0.5:
+        a, b = (x0 + gap, y, z - sz / 2), (x0 + gap, y, z + sz / 2)
+    else:
+        a, b = (x0 + gap, y - sy / 2, z), (x0 + gap, y + sy / 2, z)
+    posts = [cylinder(r * 0.8, (x0 - 0.01, p[1], p[2]), p, 12) for p in (a, b)]
+    return Geom.concatenate([cylinder(r, a, b, 12), *posts])
+
+
+def faced_object(seed: int) -> trimesh.Trimesh:
+    """One random object with a face (see the module docstring): front and back alike in
+    outline, told apart by the details on the front; turned about +z at random."""
+    rng = np.random.default_rng([int(seed), 0xFA, 0xCE])
+    asm = faced_assembly(rng)
+    turn = rotation_z(rng.uniform(0, 2 * np.pi))  # no family-wide front
+    for part in asm.parts:
+        part.geom = part.geom.transformed(turn)
+    return asm.to_mesh()
+
+
+def faced_assembly(rng: np.random.Generator) -> Assembly:
+    """The parts of one object with a face in its design frame, before the turn: the body
+    (part ``body``, symmetric under x -> -x) on the ground, its front details (parts
+    ``front*``, colours far from the body's) out of the face at +x."""
+    dx, wy, h = rng.uniform(0.25, 1.1), rng.uniform(0.4, 1.4), rng.uniform(0.3, 1.4)
+    lift = rng.uniform(0.03, 0.15) if rng.uniform() < 0.3 else 0.0  # on four small feet
+    kind = str(rng.choice(_FACED_BODIES))
+    body_colour = random_colour(rng, sat=(0.0, 0.8), val=(0.2, 0.95))
+    body_texture: Texture = Solid(colour=body_colour) if rng.uniform() < 0.7 else Grain(colour=body_colour)
+    if kind == "box":
+        body = box((dx, wy, h), (0.0, 0.0, lift + h / 2))
+    elif kind == "rounded":  # a rounded footprint, extruded upwards
+        body = prism(superellipse(dx / 2, wy / 2, rng.uniform(2.5, 6.0), 32), h, "xy", (0.0, 0.0, lift + h / 2))
+    elif kind == "drum":  # a vertical cylinder: the front is wherever the details are
+        dx = wy
+        body = frustum(wy / 2, wy / 2 * rng.uniform(0.85, 1.0), (0, 0, lift), (0, 0, lift + h))
+    else:  # a lathe profile, nearly round: its outline the same from every side
+        dx = wy
+        radii = wy / 2 * rng.uniform(0.6, 1.0, 4)
+        radii[int(np.argmax(radii))] = wy / 2
+        body = lathe(list(zip(radii, lift + np.linspace(0.0, h, 4), strict=True)), 24, cap_bottom=True, cap_top=True)
+    asm = Assembly()
+    asm.add("body", body, body_texture)
+    if lift:
+        fr = min(dx, wy) * 0.08
+        for i, (sx, sy) in enumerate(((1, 1), (1, -1), (-1, 1), (-1, -1))):
+            asm.add(f"foot{i}", cylinder(fr, (sx * dx * 0.3, sy * wy * 0.3, 0.0), (sx * dx * 0.3, sy * wy * 0.3, lift + 0.01), 12),
+                    Solid(colour=random_colour(rng, sat=(0.0, 0.3), val=(0.05, 0.4))))
+    # the face sits a little inside a curved body's outline, so its details meet the surface
+    flat = kind in ("box", "rounded")
+    x_face, face_w = dx / 2 * (0.97 if flat else 0.9), wy * (0.9 if flat else 0.6)
+    for i in range(int(rng.integers(1, 5))):  # the first one large: the front shows at 64 px
+        kinds = _LARGE_DETAILS if i == 0 else _FACE_DETAILS
+        detail = _face_detail(rng, str(rng.choice(kinds)), x_face, face_w, h * 0.9, lift + h / 2, large=i == 0)
+        asm.add(f"front{i}", detail, _contrasting_texture(rng, body_colour))
+    # the back and the sides: plainer (at most one detail each, in the body's own hue)
+    for name, turn, extent in (("back", np.pi, wy), ("left", np.pi / 2, dx), ("right", -np.pi / 2, dx)):
+        if rng.uniform() < (0.35 if name == "back" else 0.2):
+            face = (dx if name == "back" else wy) / 2 * (0.97 if flat else 0.9)
+            detail = _face_detail(rng, str(rng.choice(("panel", "grille", "knobs"))), face, extent * 0.6, h * 0.5,
+                                  lift + h / 2)
+            shade = tuple(float(c) * rng.uniform(0.6, 0.9) for c in body_colour)
+            asm.add(name, detail.transformed(rotation_z(turn)), Solid(colour=shade))
+    if rng.uniform() < 0.3:  # a part on top (a lid, a button, a handle's grip)
+        tw, td = min(dx, wy) * rng.uniform(0.15, 0.5), min(dx, wy) * rng.uniform(0.15, 0.5)
+        xy = rng.uniform(-0.25, 0.25, 2) * np.array([dx, wy])
+        asm.add("top", _part(rng, str(rng.choice(("box", "cylinder"))), tw, td, rng.uniform(0.03, 0.15))
+                .transformed(None, (xy[0], xy[1], lift + h - 0.005)), _texture(rng))
+    return asm
+
+
 #: family name (its ``render --source`` and its one category) -> generator of a seed
-COMPOSITE_FAMILIES = {"composite": composite_object, "framed": framed_object, "bilateral": bilateral_object}
+COMPOSITE_FAMILIES = {
+    "composite": composite_object, "framed": framed_object, "bilateral": bilateral_object, "faced": faced_object,
+}
