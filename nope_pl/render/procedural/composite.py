@@ -383,11 +383,11 @@ def faced_assembly(rng: np.random.Generator) -> Assembly:
         body = lathe(list(zip(radii, lift + np.linspace(0.0, h, 4), strict=True)), 24, cap_bottom=True, cap_top=True)
     asm = Assembly()
     asm.add("body", body, body_texture)
-    if lift:
-        fr = min(dx, wy) * 0.08
+    if lift:  # four feet of one dark colour
+        fr, foot = min(dx, wy) * 0.08, Solid(colour=random_colour(rng, sat=(0.0, 0.3), val=(0.05, 0.4)))
         for i, (sx, sy) in enumerate(((1, 1), (1, -1), (-1, 1), (-1, -1))):
-            asm.add(f"foot{i}", cylinder(fr, (sx * dx * 0.3, sy * wy * 0.3, 0.0), (sx * dx * 0.3, sy * wy * 0.3, lift + 0.01), 12),
-                    Solid(colour=random_colour(rng, sat=(0.0, 0.3), val=(0.05, 0.4))))
+            x, y = sx * dx * 0.3, sy * wy * 0.3
+            asm.add(f"foot{i}", cylinder(fr, (x, y, 0.0), (x, y, lift + 0.01), 12), foot)
     # the face sits a little inside a curved body's outline, so its details meet the surface
     flat = kind in ("box", "rounded")
     x_face, face_w = dx / 2 * (0.97 if flat else 0.9), wy * (0.9 if flat else 0.6)
