@@ -200,7 +200,9 @@ def build_preview_parser() -> argparse.ArgumentParser:
     p.add_argument("--instances", type=int, default=4, help="instances per category")
     p.add_argument("--views", type=int, default=3, help="views per instance (1-4)")
     p.add_argument("--image-size", type=int, default=RENDER_IMAGE_SIZE, help="tile size in pixels")
-    p.add_argument("--seed", type=int, default=0, help="dataset seed whose instances to show")
+    p.add_argument("--seed", type=int, default=0,
+                   help="dataset seed whose instances to show (procedural categories and the generated "
+                   "families; files: the first of each folder)")
     p.add_argument("--source", choices=SOURCES, default="procedural")
     p.add_argument("--source-root", type=Path, default=None)
     p.add_argument("--up-axis", choices=["x", "y", "z"], default="z")
@@ -224,8 +226,10 @@ def build_preview_parser() -> argparse.ArgumentParser:
 
 
 def preview_main(argv: list[str]) -> int:
+    from nope_pl.render.dataset import plan_split
     from nope_pl.render.preview import contact_sheet, save_png, template_sheet
     from nope_pl.render.procedural.categories import CATEGORIES
+    from nope_pl.render.procedural.composite import COMPOSITE_FAMILIES
     from nope_pl.render.renderer import EGLUnavailableError
     from nope_pl.render.sources import build_mesh, collect_sources, load_mesh_file
 
@@ -242,10 +246,16 @@ def preview_main(argv: list[str]) -> int:
                 found = collect_sources(a.source, a.source_root, a.categories, a.up_axis)
             except ValueError as e:  # a missing --source-root
                 raise SystemExit(f"error: {e}") from None
-            meshes = None if found is None else {
-                c: [build_mesh(s.mesh_source)[0] for s in srcs[: a.instances]]
-                for c, srcs in found.items()
-            }
+            if found is not None and a.source in COMPOSITE_FAMILIES:
+                # a generated family: the first training objects a render with --seed holds
+                meshes: dict | None = {}
+                for spec in plan_split("train", a.instances, a.seed, found, train_categories="all"):
+                    meshes.setdefault(spec.category_name, []).append(build_mesh(spec.mesh_source)[0])
+            else:  # files: the first of each category folder
+                meshes = None if found is None else {
+                    c: [build_mesh(s.mesh_source)[0] for s in srcs[: a.instances]]
+                    for c, srcs in found.items()
+                }
             sheet = contact_sheet(a.categories, a.instances, a.views, a.image_size, a.seed, meshes)
     except EGLUnavailableError as e:
         print(f"error: {e}", file=sys.stderr)

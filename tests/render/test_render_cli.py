@@ -116,3 +116,22 @@ def test_preview_contact_sheet_and_templates(tmp_path):
     assert cv2.imread(str(tpl)) is not None
     assert len(list((tmp_path / "tpl").glob("template_*.png"))) == 25
     assert (tmp_path / "tpl" / "template_poses.npz").exists()
+
+
+@needs_gl
+def test_preview_of_a_generated_family_shows_the_objects_a_render_with_that_seed_holds(tmp_path):
+    """`preview --source faced --seed 3` tiles the first training objects of `render --source
+    faced --seed 3` (the family's pool is shuffled by the dataset seed), not the pool's first."""
+    from nope_pl.render.dataset import render_dataset
+    from nope_pl.render.preview import contact_sheet
+    from nope_pl.render.procedural.composite import faced_object
+
+    out = render_dataset(tmp_path / "ds", {"train": 2}, image_size=32, seed=3, workers=0, splits=["train"],
+                         source="faced", train_categories="all", progress=False)
+    seeds = [r["mesh_source"]["seed"] for r in json.loads((out / "train" / METADATA_NAME).read_text())]
+    assert seeds != [0, 1]
+    sheet = tmp_path / "faced.png"
+    assert nope_main(["preview", "--source", "faced", "--seed", "3", "--instances", "2", "--views", "1",
+                      "--image-size", "32", "--out", str(sheet)]) == 0
+    expected = contact_sheet(None, 2, 1, 32, meshes={"faced": [faced_object(s) for s in seeds]})
+    assert (cv2.imread(str(sheet))[..., ::-1] == expected).all()
