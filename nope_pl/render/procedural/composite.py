@@ -33,8 +33,9 @@ face at +x carries 1-4 details in colours far from the body's (a large one first
 speaker cone, a grille or a frame; then knobs, smaller panels, a handle bar), the back and the
 sides at most one plain detail each in the body's own hue, sometimes a part on top; the whole
 turned about +z at random. Seen from behind it has the front's silhouette mirrored and none of
-its details: what tells a front view from a back view is what is on the surface, the cue the
-U-Net misses in a front/back flip of a box-like object (a cabinet, a loudspeaker, a display).
+its details: what tells a front view from a back view is what is on the surface, the cue a
+front/back flip of a box-like object (a cabinet, a loudspeaker, a display) shows unused (the
+family's effect is judged on held-out training categories, docs/results.md).
 
 ``composite_object(seed)``, ``framed_object(seed)``, ``bilateral_object(seed)`` and
 ``faced_object(seed)`` are pure functions of the seed (separate random streams): the mesh is normalised like every procedural object (+z up, bbox
