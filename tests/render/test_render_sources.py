@@ -236,6 +236,22 @@ def _underside_heights(mesh: trimesh.Trimesh, n: int = 11) -> np.ndarray:
     return (first - lo[2]) / (hi[2] - lo[2])
 
 
+def _render_family(tmp_path, family: str) -> list[dict]:
+    """Two training objects of a generated family through the dataset writer: one category of
+    the family's name, each record's mesh rebuilt from its `mesh_source` is the generator's for
+    that seed. Returns the records."""
+    from nope_pl.render.procedural.composite import COMPOSITE_FAMILIES
+
+    out = render_dataset(tmp_path / "ds", {"train": 2}, image_size=32, workers=0, splits=["train"],
+                         source=family, train_categories="all", progress=False)
+    records = json.loads((out / "train" / METADATA_NAME).read_text())
+    assert [r["category_name"] for r in records] == [family] * 2
+    assert records[0]["mesh_source"]["kind"] == family
+    np.testing.assert_array_equal(load_record_mesh(records[0]).vertices,
+                                  COMPOSITE_FAMILIES[family](records[0]["mesh_source"]["seed"]).vertices)
+    return records
+
+
 def test_framed_composites_are_raised_off_the_ground(tmp_path):
     """`--source framed`: the second composite grammar holds a body off the ground (legs, a
     pedestal, runners), which a stacked composite never does: under most of its footprint the
@@ -260,13 +276,8 @@ def test_framed_composites_are_raised_off_the_ground(tmp_path):
     assert min(raised) > 0.3 and np.mean(raised) > 0.5, raised  # a gap under the object (0.62)
     assert np.mean(stacked) < 0.25, stacked  # a composite stands on its base (0.14)
     assert set(COMPOSITE_FAMILIES) == {"composite", "framed", "bilateral", "faced"}
-    out = render_dataset(tmp_path / "ds", {"train": 2}, image_size=32, workers=0, splits=["train"],
-                         source="framed", train_categories="all", progress=False)
-    records = json.loads((out / "train" / METADATA_NAME).read_text())
-    assert [r["category_name"] for r in records] == ["framed"] * 2
-    assert records[0]["mesh_source"]["kind"] == "framed" and "licence" in records[0]["mesh_source"]["provenance"]
-    np.testing.assert_array_equal(load_record_mesh(records[0]).vertices,
-                                  framed_object(records[0]["mesh_source"]["seed"]).vertices)
+    records = _render_family(tmp_path, "framed")
+    assert "licence" in records[0]["mesh_source"]["provenance"]
     with pytest.raises(ValueError, match="the framed source is none of the paper's 13"):
         render_dataset(tmp_path / "ds2", {"train": 2}, image_size=32, workers=0, splits=["train"],
                        source="framed", progress=False)
@@ -298,12 +309,7 @@ def test_bilateral_composites_are_mirror_symmetric_with_unlike_ends(tmp_path):
     tex = Checker(colour=(1, 0, 0), colour2=(0, 0, 1), period=0.07, mirror_y=True, seed=3)
     np.testing.assert_array_equal(tex(p), tex(p * [1, -1, 1]))
     assert not np.array_equal(Checker(period=0.07, seed=3)(p), Checker(period=0.07, seed=3)(p * [1, -1, 1]))
-    out = render_dataset(tmp_path / "ds", {"train": 2}, image_size=32, workers=0, splits=["train"],
-                         source="bilateral", train_categories="all", progress=False)
-    records = json.loads((out / "train" / METADATA_NAME).read_text())
-    assert [r["category_name"] for r in records] == ["bilateral"] * 2
-    np.testing.assert_array_equal(load_record_mesh(records[0]).vertices,
-                                  bilateral_object(records[0]["mesh_source"]["seed"]).vertices)
+    _render_family(tmp_path, "bilateral")
 
 
 def test_faced_composites_have_a_front_only_their_details_tell(tmp_path):
@@ -338,9 +344,4 @@ def test_faced_composites_have_a_front_only_their_details_tell(tmp_path):
             assert abs(max(part.texture.colour) - body_value) >= 0.3, (seed, part.name)
         fronts.append(len(front))
     assert len(set(fronts)) > 1  # the number of details varies
-    out = render_dataset(tmp_path / "ds", {"train": 2}, image_size=32, workers=0, splits=["train"],
-                         source="faced", train_categories="all", progress=False)
-    records = json.loads((out / "train" / METADATA_NAME).read_text())
-    assert [r["category_name"] for r in records] == ["faced"] * 2
-    np.testing.assert_array_equal(load_record_mesh(records[0]).vertices,
-                                  faced_object(records[0]["mesh_source"]["seed"]).vertices)
+    _render_family(tmp_path, "faced")
