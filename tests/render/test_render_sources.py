@@ -318,7 +318,7 @@ def test_faced_composites_have_a_front_only_their_details_tell(tmp_path):
     details stand out of the +x face in colours far from the body's (value apart by 0.3 or
     more): a front view and a back view differ by the details alone. The object is then turned
     about +z at random and normalised like every family; a pure function of the seed."""
-    from nope_pl.render.procedural.composite import faced_assembly, faced_object
+    from nope_pl.render.procedural.composite import faced_assembly, faced_object, faced_stream
     from nope_pl.render.procedural.textures import Solid, Stripes
 
     np.testing.assert_array_equal(faced_object(7).vertices, faced_object(7).vertices)
@@ -328,7 +328,7 @@ def test_faced_composites_have_a_front_only_their_details_tell(tmp_path):
         lo, hi = m.bounds
         np.testing.assert_allclose((lo + hi) / 2, 0.0, atol=1e-6)
         assert np.linalg.norm(hi - lo) == pytest.approx(1.0, abs=1e-6)
-        asm = faced_assembly(np.random.default_rng([seed, 0xFA, 0xCE]))  # the same stream, before the turn
+        asm = faced_assembly(faced_stream(seed))  # the object's own stream, before the turn
         body = next(p for p in asm.parts if p.name == "body")
         v = body.geom.vertices
         mirrored = v * [-1.0, 1.0, 1.0]

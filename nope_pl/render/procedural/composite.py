@@ -353,12 +353,18 @@ def _face_detail(rng: np.random.Generator, kind: str, x0: float, wy: float, h: f
 def faced_object(seed: int) -> trimesh.Trimesh:
     """One random object with a face (see the module docstring): front and back alike in
     outline, told apart by the details on the front; turned about +z at random."""
-    rng = np.random.default_rng([int(seed), 0xFA, 0xCE])
+    rng = faced_stream(seed)
     asm = faced_assembly(rng)
     turn = rotation_z(rng.uniform(0, 2 * np.pi))  # no family-wide front
     for part in asm.parts:
         part.geom = part.geom.transformed(turn)
     return asm.to_mesh()
+
+
+def faced_stream(seed: int) -> np.random.Generator:
+    """The random stream of :func:`faced_object` for ``seed``: :func:`faced_assembly` draws the
+    design-frame parts from it first, then the object's turn about +z."""
+    return np.random.default_rng([int(seed), 0xFA, 0xCE])
 
 
 def faced_assembly(rng: np.random.Generator) -> Assembly:
