@@ -33,20 +33,27 @@ class PosePrediction:
     extras: dict[str, torch.Tensor] | None = None  # e.g. entropy (B,), num_modes (B,)
 
 
+#: the split whose top-1 Acc30 is ``val/acc30``, the checkpoint monitor: the novel instances
+#: (new objects of the training categories), a development split. Never the unseen categories:
+#: they are test data, and a checkpoint chosen on them reports a figure the choice has raised.
+DEFAULT_MONITOR_SPLIT = "novel_instances"
+
+
 class PoseModule(ResumableRngState, pl.LightningModule):
     """Base LightningModule: evaluation on the DataModule's ``eval_splits``.
 
     Args:
         topk: the k of the top-k metrics (the paper reports 1, 3, 5).
         thresholds_deg: accuracy thresholds in degrees.
-        monitor_split: split whose top-1 Acc30 is logged as ``val/acc30`` (checkpoint monitor).
+        monitor_split: split whose top-1 Acc30 is logged as ``val/acc30`` (checkpoint monitor;
+            :data:`DEFAULT_MONITOR_SPLIT`, or ``held_out`` in a category cross-validation).
     """
 
     def __init__(
         self,
         topk: tuple[int, ...] = (1, 3, 5),
         thresholds_deg: tuple[float, ...] = (15.0, 30.0),
-        monitor_split: str = "unseen",
+        monitor_split: str = DEFAULT_MONITOR_SPLIT,
     ) -> None:
         super().__init__()
         self.topk = tuple(topk)
@@ -77,6 +84,12 @@ class PoseModule(ResumableRngState, pl.LightningModule):
         if dm is None or not hasattr(dm, "eval_splits"):
             return
         self._eval_splits = list(dm.eval_splits)
+        if stage == "fit" and self.monitor_split not in self._eval_splits:
+            raise ValueError(
+                f"model.init_args.monitor_split {self.monitor_split!r} is not an evaluation split of the "
+                f"data (data.init_args.eval_splits: {self._eval_splits}): val/acc30, the checkpoint "
+                "monitor, would never be logged"
+            )
         # batches carry the datamodule's category index; each split's metric counts its own
         self._category_lookups = {split: dm.category_lookup(split) for split in self._eval_splits}
         for stage_name in ("val", "test"):

@@ -17,7 +17,7 @@ import torch
 import torch.nn.functional as F
 
 from nope_pl.data.batch import PairBatch
-from nope_pl.lit.base import PoseModule, PosePrediction
+from nope_pl.lit.base import DEFAULT_MONITOR_SPLIT, PoseModule, PosePrediction
 from nope_pl.lit.frozen import ReferencesFrozenEncoder
 from nope_pl.lit.schedule import total_training_steps, warmup_cosine_scheduler
 from nope_pl.models.encoder import FrozenEncoder
@@ -143,7 +143,7 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
         use_latent_cache: bool = True,
         topk: tuple[int, ...] = (1, 3, 5),
         thresholds_deg: tuple[float, ...] = (15.0, 30.0),
-        monitor_split: str = "unseen",
+        monitor_split: str = DEFAULT_MONITOR_SPLIT,
         init_weights: str | None = None,
     ) -> None:
         super().__init__(topk=topk, thresholds_deg=thresholds_deg, monitor_split=monitor_split)

@@ -20,7 +20,7 @@ from typing import Literal
 import torch
 
 from nope_pl.data.batch import PairBatch
-from nope_pl.lit.base import PoseModule, PosePrediction
+from nope_pl.lit.base import DEFAULT_MONITOR_SPLIT, PoseModule, PosePrediction
 from nope_pl.lit.schedule import total_training_steps, warmup_cosine_scheduler
 from nope_pl.metrics.functional import geodesic_error_deg, geodesic_loss
 from nope_pl.models.pizza import PizzaNet, RotationHead
@@ -62,7 +62,7 @@ class PizzaModule(PoseModule):
         lr_schedule: LrSchedule = "cosine",
         topk: tuple[int, ...] = (1, 3, 5),
         thresholds_deg: tuple[float, ...] = (15.0, 30.0),
-        monitor_split: str = "unseen",
+        monitor_split: str = DEFAULT_MONITOR_SPLIT,
     ) -> None:
         super().__init__(topk=topk, thresholds_deg=thresholds_deg, monitor_split=monitor_split)
         if lr_schedule not in ("constant", "cosine"):

@@ -23,7 +23,7 @@ from typing import Literal
 import torch
 
 from nope_pl.data.batch import PairBatch
-from nope_pl.lit.base import PoseModule, PosePrediction
+from nope_pl.lit.base import DEFAULT_MONITOR_SPLIT, PoseModule, PosePrediction
 from nope_pl.retrieval import benchmark_templates
 
 __all__ = ["PriorBaselineModule"]
@@ -49,7 +49,7 @@ class PriorBaselineModule(PoseModule):
         seed: int = 0,
         topk: tuple[int, ...] = (1, 3, 5),
         thresholds_deg: tuple[float, ...] = (15.0, 30.0),
-        monitor_split: str = "unseen",
+        monitor_split: str = DEFAULT_MONITOR_SPLIT,
     ) -> None:
         super().__init__(topk=topk, thresholds_deg=thresholds_deg, monitor_split=monitor_split)
         if kind not in ("identity", "random_template"):

@@ -45,10 +45,12 @@ ROWS = {
 #: them): a marker of their own, off the objects and steps curves
 EXTRA_DATA_ROWS = {"objects500+mirrored": "+ mirrored objects",
                    "objects500+hardpairs": "hard pairs twice"}
+#: the validation curve plotted against the steps (25 templates, monitoring only)
+UNSEEN_VAL = "val/unseen/mean/top1/acc30"
 #: validations whose metrics.csv rows were lost, recovered elsewhere: steps2x (a second process
 #: started on the run by a script error reset the file at step 3,875) from its best.ckpt
-#: callback state; steps4x (every resume reset the file, fixed since: MetricsHistory) from the
-#: validation lines of the session logs (one decimal)
+#: callback state (the unseen split was the monitor then); steps4x (every resume reset the
+#: file, fixed since: MetricsHistory) from the validation lines of the session logs (one decimal)
 RECOVERED_VAL = {"objects500+steps2x": {1600: 33.12}, "objects500+steps4x": {3200: 34.2, 6400: 32.5}}
 
 
@@ -160,8 +162,9 @@ def main() -> None:
         log = HERE / f"{r.name}_metrics.csv"
         if not log.is_file():
             continue
-        pts = [(int(x["step"]) + 1, float(x["val/acc30"])) for x in csv.DictReader(log.open())
-               if x.get("val/acc30")]
+        # the unseen split by name: `val/acc30` is whichever split the checkpoint monitor follows
+        pts = [(int(x["step"]) + 1, float(x[UNSEEN_VAL])) for x in csv.DictReader(log.open())
+               if x.get(UNSEEN_VAL)]
         pts = sorted(set(pts) | set(RECOVERED_VAL.get(r.name, {}).items()))
         extra = (f" {r.extra}" if r.extra is not None  # names its steps if not 2,400
                  else f", {r.facts.steps:,} steps" if r.facts.steps != 2400 else "")

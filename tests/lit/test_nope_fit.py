@@ -306,3 +306,34 @@ def test_two_way_ranks_test_and_predict_while_validation_stays_forward(setup):
         forward = model.predict_topk(batch, 3, "benchmark")
     torch.testing.assert_close(in_validation.scores, forward.scores, rtol=0, atol=0)
     assert not torch.equal(both.scores, forward.scores)  # the two-way scores are another ranking
+
+
+def test_checkpoint_monitor_follows_the_novel_instances_never_the_unseen(fake_dataset, tmp_path):
+    """`val/acc30`, what `best.ckpt` is chosen by, is the novel instances' top-1 Acc30 (a
+    development split: new objects of the training categories). The unseen categories are
+    test data: they are validated and reported, never the monitor. A monitor split the data
+    does not evaluate is refused by name before any step."""
+    ae = write_tiny_autoencoder(tmp_path / "ae")
+
+    def fit(**kwargs):
+        dm = PairDataModule(root=str(fake_dataset), image_size=16, batch_size=16, eval_batch_size=25,
+                            serve_images=False)
+        model = NopeModule(unet=tiny_unet_config(), encoder=str(ae), warmup_steps=1,
+                           test_template_level=0, test_settings=["benchmark"], **kwargs)
+        trainer = pl.Trainer(max_steps=2, logger=False, enable_progress_bar=False,
+                             default_root_dir=tmp_path, val_check_interval=2,
+                             check_val_every_n_epoch=None, num_sanity_val_steps=0,
+                             enable_model_summary=False, enable_checkpointing=False)
+        trainer.fit(model, dm)
+        return model, trainer.callback_metrics
+
+    model, logged = fit()
+    assert model.monitor_split == "novel_instances"
+    # both monitored figures come from the novel instances (the median tells the splits apart
+    # on this tiny data, where both accuracies can be equal)
+    novel, unseen = "val/novel_instances/mean/top1/", "val/unseen/mean/top1/"
+    assert float(logged["val/acc30"]) == float(logged[novel + "acc30"])
+    assert float(logged["val/median"]) == float(logged[novel + "median"])
+    assert float(logged[unseen + "median"]) != float(logged[novel + "median"])  # reported beside it
+    with pytest.raises(ValueError, match=r"monitor_split 'held_out' is not an evaluation split"):
+        fit(monitor_split="held_out")
