@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # One row of the scaling study (docs/results.md, "Scaling study"): train the quickstart recipe
-# with one overlay, then Table 1 of its LAST checkpoint (no checkpoint selection: the monitored
-# best.ckpt is chosen on the unseen categories, which must stay untouched by any choice).
+# with one overlay, then Table 1 of its LAST checkpoint (no checkpoint selection: the unseen
+# categories must stay untouched by any choice, and best.ckpt followed them until 2026-12-25).
 #   bash scripts/scaling/run_row.sh objects150            # configs/scaling/objects150.yaml
 #   bash scripts/scaling/run_row.sh quickstart            # the baseline row (no overlay)
 #   bash scripts/scaling/run_row.sh objects500+steps2x    # overlays composed left to right
