@@ -1,51 +1,93 @@
 #!/usr/bin/env bash
-# Reproduce docs/results.md on the quickstart budget (CPU): NOPE and PIZZA trained on the same
-# data, Table 1 for both, the occlusion sweep (Table 2) and example pose distributions.
-#   bash scripts/reproduce_results.sh            # after bash scripts/setup.sh
-# Larger budgets: pass LightningCLI overrides through NOPE_ARGS / PIZZA_ARGS, e.g.
-#   NOPE_ARGS="--trainer.max_steps 6000" bash scripts/reproduce_results.sh
+# Reproduce docs/results.md's quickstart tables on the CPU: NOPE and the two PIZZA heads trained
+# on the same data, Table 1 of each (NOPE's with the three template settings), the no-image
+# reference points, Table 2 (occlusion), the reference-frame analysis, the example pose
+# distributions and the 2x-steps NOPE.
+#   bash scripts/reproduce_results.sh      # after bash scripts/setup.sh; about 2.5 h on a 2-core CPU
+# Resumable: a step whose output in $OUT exists is skipped, and an interrupted fit continues from
+# its last.ckpt (fit --ckpt_path last) in its own run folder $OUT/runs/<model>, so re-running
+# the same command after a kill loses at most 200 steps. Start afresh with `rm -rf $OUT`.
+# The files carry docs/results/'s names (cp -r runs/results/<file> docs/results/ to update them).
+# Every checkpoint is the run's best.ckpt, chosen by `val/acc30` on the NOVEL INSTANCES of the
+# training categories (the configs' monitor since 2026-12-25), never on the unseen categories.
+# Larger budgets: LightningCLI overrides through NOPE_ARGS / PIZZA_ARGS, with an OUT of their own:
+#   OUT=runs/results_6k NOPE_ARGS="--trainer.max_steps 6000" bash scripts/reproduce_results.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY="${PY:-.venv/bin/python}"
 OUT="${OUT:-runs/results}"
-mkdir -p "$OUT"
+RUNS="$OUT/runs"
+mkdir -p "$RUNS"
 
-latest() { ls -td "$1"/version_* | head -1; }
+latest() { ls -td "$1"/version_* 2>/dev/null | head -1; }
+# the trainer overrides that log run NAME into $RUNS/NAME (CSV only; checkpoints beside it)
+logger() { echo "[{class_path: lightning.pytorch.loggers.CSVLogger, init_args: {save_dir: $RUNS, name: $1}}]"; }
 
-# 1. NOPE: fit (renders data/quickstart when missing), then Table 1 with the best checkpoint
-$PY -m nope_pl fit --config configs/quickstart.yaml ${NOPE_ARGS:-}
-NOPE_RUN=$(latest runs/quickstart/nope)
-$PY -m nope_pl test --config configs/quickstart.yaml --ckpt_path "$NOPE_RUN/checkpoints/best.ckpt"
-cp "$(latest runs/quickstart/nope)/results.md" "$OUT/nope_table1.md"
-cp "$(latest runs/quickstart/nope)/results.json" "$OUT/nope_table1.json"
+# fit_model NAME ARGS...: fit unless $RUNS/NAME holds a finished run; resumes a killed one
+fit_model() {
+  local name=$1 run
+  shift
+  run=$(latest "$RUNS/$name" || true)
+  [ -n "$run" ] && [ -f "$run/val_summary.md" ] && return
+  "$PY" -m nope_pl fit "$@" --trainer.default_root_dir "$RUNS/$name" \
+    --trainer.logger "$(logger "$name")" --ckpt_path last
+}
+
+# test_model NAME FILE ARGS...: Table 1 of NAME's best.ckpt -> $OUT/FILE.{md,json,csv}, unless there
+test_model() {
+  local name=$1 file=$2 run test_run
+  shift 2
+  [ -f "$OUT/$file.json" ] && return
+  run=$(latest "$RUNS/$name")
+  "$PY" -m nope_pl test "$@" --ckpt_path "$run/checkpoints/best.ckpt" \
+    --trainer.default_root_dir "$RUNS/${name}_test" --trainer.logger "$(logger "${name}_test")"
+  test_run=$(latest "$RUNS/${name}_test")
+  for ext in md json csv; do cp "$test_run/results.$ext" "$OUT/$file.$ext"; done
+}
+best() { echo "$(latest "$RUNS/$1")/checkpoints/best.ckpt"; }
+
+# 1. NOPE (fit renders data/quickstart when missing); Table 1 in the three template settings:
+#    benchmark (true reference pose), reference_frame_hint (its elevation), reference_frame (nothing)
+fit_model nope --config configs/quickstart.yaml ${NOPE_ARGS:-}
+test_model nope nope_quickstart_table1 --config configs/quickstart.yaml
 
 # 2. PIZZA on the same data, DataModule, batch size and steps: the paper's axis-angle head and
 #    the 6D head (continuous; the better of the two here)
-$PY -m nope_pl fit --config configs/baselines/pizza_quickstart.yaml ${PIZZA_ARGS:-}
-PIZZA_RUN=$(latest runs/quickstart/pizza)
-$PY -m nope_pl test --config configs/baselines/pizza_quickstart.yaml --ckpt_path "$PIZZA_RUN/checkpoints/best.ckpt"
-cp "$(latest runs/quickstart/pizza)/results.md" "$OUT/pizza_table1.md"
-cp "$(latest runs/quickstart/pizza)/results.json" "$OUT/pizza_table1.json"
-$PY -m nope_pl fit --config configs/baselines/pizza_quickstart.yaml --model.init_args.rotation_head 6d ${PIZZA_ARGS:-}
-PIZZA6D_RUN=$(latest runs/quickstart/pizza)
-$PY -m nope_pl test --config configs/baselines/pizza_quickstart.yaml --model.init_args.rotation_head 6d \
-    --ckpt_path "$PIZZA6D_RUN/checkpoints/best.ckpt"
-cp "$(latest runs/quickstart/pizza)/results.md" "$OUT/pizza6d_table1.md"
-cp "$(latest runs/quickstart/pizza)/results.json" "$OUT/pizza6d_table1.json"
+fit_model pizza_axis_angle --config configs/baselines/pizza_quickstart.yaml ${PIZZA_ARGS:-}
+test_model pizza_axis_angle pizza_axis_angle_quickstart_table1 --config configs/baselines/pizza_quickstart.yaml
+PIZZA6D=(--config configs/baselines/pizza_quickstart.yaml --model.init_args.rotation_head 6d)
+fit_model pizza_6d "${PIZZA6D[@]}" ${PIZZA_ARGS:-}
+test_model pizza_6d pizza_6d_quickstart_table1 "${PIZZA6D[@]}"
 
 # 3. Reference points: what a model that ignores the images scores (identity, random template)
 for kind in identity random_template; do
-  $PY -m nope_pl test --config configs/baselines/prior_quickstart.yaml --model.init_args.kind $kind
-  cp "$(latest runs/quickstart/prior)/results.md" "$OUT/prior_${kind}_table1.md"
+  [ -f "$OUT/prior_${kind}_quickstart_table1.json" ] && continue
+  "$PY" -m nope_pl test --config configs/baselines/prior_quickstart.yaml --model.init_args.kind "$kind" \
+    --trainer.default_root_dir "$RUNS/prior_$kind" --trainer.logger "$(logger "prior_$kind")"
+  run=$(latest "$RUNS/prior_$kind")
+  for ext in md json; do cp "$run/results.$ext" "$OUT/prior_${kind}_quickstart_table1.$ext"; done
 done
 
-# 4. Table 2: every model on the same occluded queries
-$PY -m nope_pl sweep occlusion --ckpt "$NOPE_RUN/checkpoints/best.ckpt" --ckpt "$PIZZA_RUN/checkpoints/best.ckpt" \
-    --ckpt "$PIZZA6D_RUN/checkpoints/best.ckpt" --name NOPE --name "PIZZA axis-angle" --name "PIZZA 6D" \
-    --ratios 0 0.05 0.1 0.15 0.2 0.25 --out "$OUT/occlusion"
+# 4. Table 2: every model on the same occluded queries (the sweep resumes by itself)
+[ -f "$OUT/occlusion_quickstart/occlusion.json" ] || "$PY" -m nope_pl sweep occlusion \
+  --ckpt "$(best nope)" --ckpt "$(best pizza_axis_angle)" --ckpt "$(best pizza_6d)" \
+  --name NOPE --name "PIZZA axis-angle" --name "PIZZA 6D" \
+  --ratios 0 0.05 0.1 0.15 0.2 0.25 --out "$OUT/occlusion_quickstart"
 
 # 5. Why the no-hint template setting scores lower, and the example pose distributions
-$PY scripts/reference_frame_analysis.py --ckpt "$NOPE_RUN/checkpoints/best.ckpt" | tee "$OUT/reference_frame_analysis.txt"
-$PY scripts/pose_examples.py --ckpt "$NOPE_RUN/checkpoints/best.ckpt" --split-dir data/quickstart/unseen \
-    --out "$OUT/pose_examples"
+if [ ! -s "$OUT/reference_frame_analysis.txt" ]; then
+  "$PY" scripts/reference_frame_analysis.py --ckpt "$(best nope)" > "$OUT/reference_frame_analysis.txt.part"
+  mv "$OUT/reference_frame_analysis.txt.part" "$OUT/reference_frame_analysis.txt"
+fi
+cat "$OUT/reference_frame_analysis.txt"
+if [ ! -s "$OUT/pose_examples.txt" ]; then  # the pairs each rule kept, one line each
+  "$PY" scripts/pose_examples.py --ckpt "$(best nope)" --split-dir data/quickstart/unseen \
+    --out "$OUT/pose_examples" > "$OUT/pose_examples.txt.part"
+  mv "$OUT/pose_examples.txt.part" "$OUT/pose_examples.txt"
+fi
+cat "$OUT/pose_examples.txt"
+
+# 6. A larger NOPE budget: the same recipe and data with the steps (and the cosine schedule) doubled
+fit_model nope_2x --config configs/quickstart.yaml --trainer.max_steps 4800 ${NOPE_ARGS:-}
+test_model nope_2x nope_2x_table1 --config configs/quickstart.yaml --model.init_args.test_settings '[benchmark]'
 echo "results in $OUT"
