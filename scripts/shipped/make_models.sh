@@ -5,7 +5,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 PY="${PY:-.venv/bin/python}"
-ROW=objects500+composites+steps41.6x
+ROW=objects500+composites+steps41.6x+framed_bilateral
 PROTOCOL_CKPT="runs/scaling/$ROW/nope/version_0/checkpoints/last.ckpt"
 GENERAL_CKPT=runs/nope_general/nope/version_0/checkpoints/last.ckpt
 OUT=docs/results/shipped
@@ -76,17 +76,19 @@ shipped_sweep() {
     --data-root data/quickstart --out "$OUT/$1"
 }
 
-# 1. nope_protocol: 500 objects / category + 2,000 random composites, 100,800 steps (the data
-#    the held-out-category cross-validation adopted, the steps doubled by the rules of
+# 1. nope_protocol: 500 objects / category + 6,000 composites of three kinds (stacked, framed,
+#    bilateral; no benchmark category), 100,800 steps (the data the held-out-category
+#    cross-validations adopted, the families on 2026-12-24; the steps doubled by the rules of
 #    2026-12-20 and 2026-12-21 in docs/results.md, each fixed before its test figures were
 #    known); the last checkpoint, no selection on the unseen categories (run_row.sh renders the
 #    composites it trains on; about 10 h on a 2-core CPU where the row is not trained yet).
+#    Until this row's Table 1 exists, run nothing else that trains it (the row resumes here).
 [ -f "docs/results/scaling/${ROW}_table1.md" ] || bash scripts/scaling/run_row.sh "$ROW"
 if [ ! -f nope_pl/assets/models/nope_protocol/table1.md ]; then
   row_configs "$ROW"  # the row's configs, as run_row.sh composes them
   "$PY" scripts/ship_model.py nope_protocol "$PROTOCOL_CKPT" \
     --recipe "bash scripts/scaling/run_row.sh $ROW" "${ROW_CONFIGS[@]}" \
-    --notes "The paper's protocol: trained on the 13 training categories only, plus 2,000 random composites of primitives (no benchmark category); its unseen figures are on categories it never saw."
+    --notes "The paper's protocol: trained on the 13 training categories only, plus 6,000 composites of primitives of three kinds (no benchmark category); its unseen figures are on categories it never saw."
 fi
 
 # 2. The elevation heads: `protocol` (13 training categories + 2,000 random composites, 3,000
