@@ -39,6 +39,8 @@ ROWS = {
     "objects500+composites+steps10.4x": "training objects 40 -> 500, + 2,000 composites, steps x10.4",
     "objects500+composites+steps20.8x": "training objects 40 -> 500, + 2,000 composites, steps x20.8",
     "objects500+composites+steps41.6x": "training objects 40 -> 500, + 2,000 composites, steps x41.6",
+    "objects500+composites+steps41.6x+framed_bilateral":
+        "training objects 40 -> 500, + 6,000 composites of three kinds, steps x41.6",
 }
 #: rows that add data of another kind than more rendered objects, beyond what their configs
 #: say (a row whose configs add `data.extra_train_roots` is one by its configs, labelled by
@@ -176,19 +178,23 @@ def main() -> None:
     fig.tight_layout()
     fig.savefig(HERE / "acc_vs_steps.png", dpi=110)
     # Table 1 (337 templates) against the steps, the 500-objects rows: the steps curves
-    # themselves, the 13 categories alone (solid) and with the 2,000 composites (dashed)
+    # themselves, the 13 categories alone (solid), with the 2,000 composites (dashed), and with
+    # each other set of shape families (dotted, ...; often one point so far)
     fig, ax = plt.subplots(figsize=(9, 4.5))
     by_steps = sorted((r for r in rows if r.facts.objects == 500), key=lambda r: r.facts.steps)
-    series = {"": [r for r in by_steps if r.extra is None],
-              " (+ composites)": [r for r in by_steps if r.name not in EXTRA_DATA_ROWS
-                                  and r.facts.extra_roots == ("data/composite_train",)]}
+    series = {"": [r for r in by_steps if r.extra is None]}
+    for r in by_steps:
+        if r.name in EXTRA_DATA_ROWS or not r.facts.extra_roots:
+            continue
+        families = ", ".join(Path(root).name.removesuffix("_train") for root in r.facts.extra_roots)
+        series.setdefault(f" (+ {families})", []).append(r)
     ticks = sorted({r.facts.steps for rs in series.values() for r in rs})
     for key, label, color in (("unseen_top1", "unseen top-1", "C0"), ("unseen_top5", "unseen top-5", "C1"),
                               ("novel_top1", "novel instances top-1", "C2")):
-        for (suffix, rs), ls in zip(series.items(), ("-", "--"), strict=True):
-            if rs:
-                ax.plot([r.facts.steps for r in rs], [r.m[key] for r in rs], marker="o", ls=ls,
-                        color=color, label=label + suffix)
+        for (suffix, rs), (ls, marker) in zip(series.items(), (("-", "o"), ("--", "o"), (":", "s"), ("-.", "D")),
+                                              strict=False):
+            ax.plot([r.facts.steps for r in rs], [r.m[key] for r in rs], marker=marker, ls=ls,
+                    color=color, label=label + suffix)
     ax.axhline(59.8, ls="--", color="grey", label="paper unseen top-1 (59.8)")
     ax.set(xscale="log", xlabel="training steps (500 objects/category, batch 64)",
            ylabel="Acc30 (%), Table 1, 337 templates", title="Table 1 vs training steps")
