@@ -64,14 +64,18 @@ class RowFacts:
     steps: int
     extra_roots: tuple[str, ...]  # data.extra_train_roots: other shape families
 
+    @property
+    def families(self) -> str:
+        """The shape families of ``extra_roots`` by name ("composite, framed"; "" for none)."""
+        # data/<family>_train, the folder scripts/scaling/rows.sh renders a family into
+        return ", ".join(Path(r).name.removesuffix("_train") for r in self.extra_roots)
+
     def extra_label(self, name: str) -> str | None:
         """The label of a row off the objects and steps curves (None: on them)."""
         if name in EXTRA_DATA_ROWS:
             return EXTRA_DATA_ROWS[name]
         if self.extra_roots:
-            # data/<family>_train, the folder scripts/scaling/rows.sh renders a family into
-            families = ", ".join(Path(r).name.removesuffix("_train") for r in self.extra_roots)
-            return f"+ {families} shapes, {self.steps:,} steps"
+            return f"+ {self.families} shapes, {self.steps:,} steps"
         return None
 
 
@@ -184,17 +188,17 @@ def main() -> None:
     by_steps = sorted((r for r in rows if r.facts.objects == 500), key=lambda r: r.facts.steps)
     series = {"": [r for r in by_steps if r.extra is None]}
     for r in by_steps:
-        if r.name in EXTRA_DATA_ROWS or not r.facts.extra_roots:
-            continue
-        families = ", ".join(Path(root).name.removesuffix("_train") for root in r.facts.extra_roots)
-        series.setdefault(f" (+ {families})", []).append(r)
+        if r.name not in EXTRA_DATA_ROWS and r.facts.extra_roots:
+            series.setdefault(f" (+ {r.facts.families})", []).append(r)
     ticks = sorted({r.facts.steps for rs in series.values() for r in rs})
+    styles = (("-", "o"), ("--", "o"), (":", "s"), ("-.", "D"))  # reused past four: no series dropped
     for key, label, color in (("unseen_top1", "unseen top-1", "C0"), ("unseen_top5", "unseen top-5", "C1"),
                               ("novel_top1", "novel instances top-1", "C2")):
-        for (suffix, rs), (ls, marker) in zip(series.items(), (("-", "o"), ("--", "o"), (":", "s"), ("-.", "D")),
-                                              strict=False):
-            ax.plot([r.facts.steps for r in rs], [r.m[key] for r in rs], marker=marker, ls=ls,
-                    color=color, label=label + suffix)
+        for i, (suffix, rs) in enumerate(series.items()):
+            ls, marker = styles[i % len(styles)]
+            if rs:
+                ax.plot([r.facts.steps for r in rs], [r.m[key] for r in rs], marker=marker, ls=ls,
+                        color=color, label=label + suffix)
     ax.axhline(59.8, ls="--", color="grey", label="paper unseen top-1 (59.8)")
     ax.set(xscale="log", xlabel="training steps (500 objects/category, batch 64)",
            ylabel="Acc30 (%), Table 1, 337 templates", title="Table 1 vs training steps")
