@@ -3,7 +3,7 @@
 # on the same data, Table 1 of each (NOPE's with the three template settings), the no-image
 # reference points, Table 2 (occlusion), the reference-frame analysis, the example pose
 # distributions and the 2x-steps NOPE.
-#   bash scripts/reproduce_results.sh      # after bash scripts/setup.sh; about 2.5 h on a 2-core CPU
+#   bash scripts/reproduce_results.sh      # after bash scripts/setup.sh; about 3 h on a 2-core CPU
 # Resumable: a step whose output in $OUT exists is skipped, and an interrupted fit continues from
 # its last.ckpt (fit --ckpt_path last) in its own run folder $OUT/runs/<model>, so re-running
 # the same command after a kill loses at most 200 steps. Start afresh with `rm -rf $OUT`.
@@ -33,18 +33,35 @@ fit_model() {
     --trainer.logger "$(logger "$name")" --ckpt_path last
 }
 
-# test_model NAME FILE ARGS...: Table 1 of NAME's best.ckpt -> $OUT/FILE.{md,json,csv}, unless there
-test_model() {
-  local name=$1 file=$2 run test_run
+best() { echo "$(latest "$RUNS/$1")/checkpoints/best.ckpt"; }
+
+# table1 RUN FILE ARGS...: `test ARGS` logged into $RUNS/RUN -> $OUT/FILE.{md,json,csv}, unless there
+table1() {
+  local run=$1 file=$2
   shift 2
   [ -f "$OUT/$file.json" ] && return
-  run=$(latest "$RUNS/$name")
-  "$PY" -m nope_pl test "$@" --ckpt_path "$run/checkpoints/best.ckpt" \
-    --trainer.default_root_dir "$RUNS/${name}_test" --trainer.logger "$(logger "${name}_test")"
-  test_run=$(latest "$RUNS/${name}_test")
-  for ext in md json csv; do cp "$test_run/results.$ext" "$OUT/$file.$ext"; done
+  "$PY" -m nope_pl test "$@" --trainer.default_root_dir "$RUNS/$run" --trainer.logger "$(logger "$run")"
+  run=$(latest "$RUNS/$run")
+  for ext in md json csv; do cp "$run/results.$ext" "$OUT/$file.$ext"; done
 }
-best() { echo "$(latest "$RUNS/$1")/checkpoints/best.ckpt"; }
+# test_model NAME FILE ARGS...: Table 1 of NAME's best.ckpt
+test_model() {
+  local name=$1 file=$2
+  shift 2
+  table1 "${name}_test" "$file" "$@" --ckpt_path "$(best "$name")"
+}
+
+# capture FILE COMMAND...: COMMAND's output into FILE (whole or not at all), unless FILE has
+# content; then print it
+capture() {
+  local file=$1
+  shift
+  if [ ! -s "$file" ]; then
+    "$@" > "$file.part"
+    mv "$file.part" "$file"
+  fi
+  cat "$file"
+}
 
 # 1. NOPE (fit renders data/quickstart when missing); Table 1 in the three template settings:
 #    benchmark (true reference pose), reference_frame_hint (its elevation), reference_frame (nothing)
@@ -61,11 +78,8 @@ test_model pizza_6d pizza_6d_quickstart_table1 "${PIZZA6D[@]}"
 
 # 3. Reference points: what a model that ignores the images scores (identity, random template)
 for kind in identity random_template; do
-  [ -f "$OUT/prior_${kind}_quickstart_table1.json" ] && continue
-  "$PY" -m nope_pl test --config configs/baselines/prior_quickstart.yaml --model.init_args.kind "$kind" \
-    --trainer.default_root_dir "$RUNS/prior_$kind" --trainer.logger "$(logger "prior_$kind")"
-  run=$(latest "$RUNS/prior_$kind")
-  for ext in md json; do cp "$run/results.$ext" "$OUT/prior_${kind}_quickstart_table1.$ext"; done
+  table1 "prior_$kind" "prior_${kind}_quickstart_table1" \
+    --config configs/baselines/prior_quickstart.yaml --model.init_args.kind "$kind"
 done
 
 # 4. Table 2: every model on the same occluded queries (the sweep resumes by itself)
@@ -75,17 +89,9 @@ done
   --ratios 0 0.05 0.1 0.15 0.2 0.25 --out "$OUT/occlusion_quickstart"
 
 # 5. Why the no-hint template setting scores lower, and the example pose distributions
-if [ ! -s "$OUT/reference_frame_analysis.txt" ]; then
-  "$PY" scripts/reference_frame_analysis.py --ckpt "$(best nope)" > "$OUT/reference_frame_analysis.txt.part"
-  mv "$OUT/reference_frame_analysis.txt.part" "$OUT/reference_frame_analysis.txt"
-fi
-cat "$OUT/reference_frame_analysis.txt"
-if [ ! -s "$OUT/pose_examples.txt" ]; then  # the pairs each rule kept, one line each
-  "$PY" scripts/pose_examples.py --ckpt "$(best nope)" --split-dir data/quickstart/unseen \
-    --out "$OUT/pose_examples" > "$OUT/pose_examples.txt.part"
-  mv "$OUT/pose_examples.txt.part" "$OUT/pose_examples.txt"
-fi
-cat "$OUT/pose_examples.txt"
+capture "$OUT/reference_frame_analysis.txt" "$PY" scripts/reference_frame_analysis.py --ckpt "$(best nope)"
+capture "$OUT/pose_examples.txt" "$PY" scripts/pose_examples.py --ckpt "$(best nope)" \
+  --split-dir data/quickstart/unseen --out "$OUT/pose_examples"  # the pairs each rule kept
 
 # 6. A larger NOPE budget: the same recipe and data with the steps (and the cosine schedule) doubled
 fit_model nope_2x --config configs/quickstart.yaml --trainer.max_steps 4800 ${NOPE_ARGS:-}
