@@ -48,9 +48,12 @@ TestSetting = Literal["benchmark", "reference_frame", "reference_frame_hint",
                       "reference_frame_estimated", "reference_frame_marginal"]
 #: the settings that need the elevation head
 _ESTIMATED = ("reference_frame_estimated", "reference_frame_marginal")
-#: the settings whose templates stand on a reference elevation (given or estimated): there a
-#: template direction's elevation is the query camera's, which the query's estimate can weigh
+#: the settings whose templates stand on a reference elevation (given or estimated)
 _ON_ELEVATION = ("reference_frame_hint", *_ESTIMATED)
+#: the settings whose template directions have the object's up (+z): the object frame itself
+#: (``benchmark``: the reference pose is known) or the frame a reference elevation set up; there
+#: a template direction's elevation is the query camera's, which the query's estimate can weigh
+_QUERY_PRIOR = ("benchmark", *_ON_ELEVATION)
 
 
 class NopeModule(ReferencesFrozenEncoder, PoseModule):
@@ -79,12 +82,14 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
             head's name (``protocol``) or a file; needed by ``reference_frame_estimated``.
         elevation_std_scale: ``reference_frame_marginal`` spreads its three hypotheses over
             the head's standard deviation times this (1: as stated by the head).
-        query_elevation_prior: in the settings whose templates stand on a reference elevation
-            (``reference_frame_hint``, ``reference_frame_estimated``, ``reference_frame_marginal``)
-            the elevation head also reads the QUERY, and each template is weighed by the
+        query_elevation_prior: in the settings whose template directions have the object's up
+            (``benchmark``, ``reference_frame_hint``, ``reference_frame_estimated``,
+            ``reference_frame_marginal``; not the full sphere of ``reference_frame``) the
+            elevation head also reads the QUERY, and each template is weighed by the
             density of its query-camera elevation under that estimate (a normal, its std times
             ``query_elevation_std_scale``; :meth:`~nope_pl.models.elevation.ElevationEstimate.log_density`).
-            Needs ``elevation_head``; the other settings are not affected.
+            Needs ``elevation_head``; ``reference_frame`` is not affected. (``benchmark`` is
+            weighed since 2026-12-25; the figures before were of the other three settings.)
         temperature: softmax temperature on mean squared latent distances (None: adaptive).
         two_way: re-score each pair's forward top-``two_way`` templates by the reference
             predicted back from the query (:mod:`nope_pl.retrieval.two_way`; ``two_way`` more
@@ -228,7 +233,7 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
         mirrored pair's readings of the two-way candidates (``mirror_pair``)."""
         if stage not in ("test", "predict"):
             return False
-        reads = _ON_ELEVATION if self.query_elevation_prior else _ESTIMATED
+        reads = _QUERY_PRIOR if self.query_elevation_prior else _ESTIMATED
         estimates = any(s in reads for s in self.test_settings)
         return (estimates and self.elevation_head.config.mirror_average) or bool(self.two_way and self.mirror_pair)
 
@@ -336,8 +341,9 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
                         setting: str) -> torch.Tensor | None:
         """(B, N) log prior of the templates from the queries' estimated elevations
         (``query_elevation_prior``), or None where it does not apply. ``directions`` (N, 3) or
-        (B, N, 3): the template grid in the frame the reference elevation set up (+z up)."""
-        if not self.query_elevation_prior or setting not in _ON_ELEVATION:
+        (B, N, 3): the template grid in the object frame or the one the reference elevation set
+        up (+z up)."""
+        if not self.query_elevation_prior or setting not in _QUERY_PRIOR:
             return None
         estimate = self.estimate_elevation(query_latent, self.flipped_latent(batch, "query"))
         return estimate.template_log_prior(directions, self.query_elevation_std_scale)

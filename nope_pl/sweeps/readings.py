@@ -1,8 +1,9 @@
 """One evaluation pass, many ways of reading it: template settings x the query's elevation.
 
-A *reading* of a NOPE model is a template setting that stands on a reference elevation
-(``reference_frame_hint``: the true one; ``reference_frame_estimated``: the elevation head's
-mean; ``reference_frame_marginal``: three hypotheses from the head) and whether the query's own
+A *reading* of a NOPE model is a template setting whose directions have the object's up
+(``benchmark``: the reference pose known; ``reference_frame_hint``: the true reference
+elevation; ``reference_frame_estimated``: the elevation head's mean;
+``reference_frame_marginal``: three hypotheses from the head) and whether the query's own
 estimated elevation weighs the templates (``query_elevation_prior``, its stated std scaled by
 ``query_std_scale``). The banks depend on the setting alone, so for every batch they are
 predicted once per setting and each reading of that setting re-scores them
@@ -22,13 +23,13 @@ import torch
 
 from nope_pl.data.datamodule import PairDataModule
 from nope_pl.lit.base import PoseModule
-from nope_pl.lit.nope import _ON_ELEVATION  # the settings that stand on a reference elevation
+from nope_pl.lit.nope import _QUERY_PRIOR  # the settings the query's elevation can weigh
 from nope_pl.metrics import PoseErrorMetric, PoseErrorResult
 from nope_pl.progress import progress_iter
 
 __all__ = ["Reading", "evaluate_readings"]
 
-_SHORT = {"reference_frame_hint": "hint", "reference_frame_estimated": "estimated",
+_SHORT = {"benchmark": "benchmark", "reference_frame_hint": "hint", "reference_frame_estimated": "estimated",
           "reference_frame_marginal": "marginal"}
 
 
@@ -40,8 +41,8 @@ class Reading:
     query_std_scale: float | None = None
 
     def __post_init__(self) -> None:
-        if self.setting not in _ON_ELEVATION:
-            raise ValueError(f"reading setting {self.setting!r}: one of {', '.join(_ON_ELEVATION)}")
+        if self.setting not in _QUERY_PRIOR:
+            raise ValueError(f"reading setting {self.setting!r}: one of {', '.join(_QUERY_PRIOR)}")
         if self.query_std_scale is not None and not self.query_std_scale > 0:
             raise ValueError(f"reading query_std_scale {self.query_std_scale}: must be positive")
 
@@ -85,7 +86,7 @@ def evaluate_readings(
     metrics = {name: PoseErrorMetric(categories, topk=topk, thresholds_deg=(15.0, 30.0))
                for name in [*names, *baselines]}
     # grouped by setting: a setting's banks are predicted once per batch, then re-scored
-    ordered = sorted(readings, key=lambda r: _ON_ELEVATION.index(r.setting))
+    ordered = sorted(readings, key=lambda r: _QUERY_PRIOR.index(r.setting))
     saved = (model.query_elevation_prior, model.query_elevation_std_scale)
     k = max(topk)
     try:

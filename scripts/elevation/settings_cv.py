@@ -14,6 +14,9 @@ and the no-image baselines are scored on the same pairs.
     python scripts/elevation/settings_cv.py objects500+composites --unet objects500+composites \
         --head composites_steps2x --query-std-scale 1.93
 
+``--benchmark`` scores instead the paper's setting (the reference pose known) without and with
+the query's elevation: whether that evidence helps ``test``'s ranking on categories never seen.
+
 Trains nothing. Writes ``docs/results/elevation_cv/settings_<name>.{json,md}`` after every
 fold; a recorded fold is not evaluated again (commit the files as they come in).
 """
@@ -30,6 +33,7 @@ from nope_pl.atomic import atomic_write_text
 from nope_pl.data.datamodule import HELD_OUT, PairDataModule
 from nope_pl.inference.checkpoint import load_pose_module
 from nope_pl.lit.prior import PriorBaselineModule
+from nope_pl.retrieval.two_way import DEFAULT_TWO_WAY
 from nope_pl.sweeps.category_cv import category_folds, fold_version_dir
 from nope_pl.sweeps.readings import Reading, evaluate_readings
 
@@ -38,7 +42,12 @@ SETTINGS = ("reference_frame_hint", "reference_frame_estimated", "reference_fram
 NOTHING = ("estimated", "marginal")
 
 
-def readings(scale: float) -> list[Reading]:
+def readings(scale: float, benchmark: bool = False) -> list[Reading]:
+    """Every setting of SETTINGS without the query's elevation, with it and widened by
+    ``scale``; with ``benchmark`` instead the known reference pose (the paper's protocol)
+    without and with it."""
+    if benchmark:
+        return [Reading("benchmark"), Reading("benchmark", 1.0)]
     return [Reading(s, q) for s in SETTINGS for q in (None, 1.0, scale)]
 
 
@@ -57,7 +66,8 @@ def evaluate_fold(k: int, held_out: list[str], a) -> dict:
     for run in (unet, head):
         if sorted(held_out_of(run)) != sorted(held_out):
             raise SystemExit(f"{run}: held out {held_out_of(run)}, fold {k} deals {held_out}")
-    model = load_pose_module(ckpt, elevation_head=str(head / "elevation_head"), test_template_level=2)
+    model = load_pose_module(ckpt, elevation_head=str(head / "elevation_head"), test_template_level=2,
+                             two_way=a.two_way, mirror_pair=a.mirror_pair)
     model.elevation_head.config.mirror_average = a.read == "view_and_mirror"  # how it is read
     data = yaml.safe_load((unet / "config.yaml").read_text())["data"]["init_args"]
     dm = PairDataModule(root=str(ROOT / data["root"]), image_size=data.get("image_size", 64),
@@ -70,7 +80,7 @@ def evaluate_fold(k: int, held_out: list[str], a) -> dict:
     baselines = {"identity": PriorBaselineModule("identity"),
                  "random template": PriorBaselineModule("random_template")}
     print(f"fold {k}: {', '.join(held_out)} ({len(dm.eval_dataset(HELD_OUT))} pairs)", flush=True)
-    results = evaluate_readings(model, dm, HELD_OUT, readings(a.query_std_scale),
+    results = evaluate_readings(model, dm, HELD_OUT, readings(a.query_std_scale, a.benchmark),
                                 baselines, desc=f"fold {k}")
     row = {"fold": k, "held_out_categories": held_out, "pairs": len(dm.eval_dataset(HELD_OUT))}
     for name, res in results.items():
@@ -83,20 +93,25 @@ def evaluate_fold(k: int, held_out: list[str], a) -> dict:
 
 def summary(rows: list[dict], a, n_folds: int) -> tuple[dict, str]:
     rows = sorted(rows, key=lambda r: r["fold"])
-    names = [r.name for r in readings(a.query_std_scale)] + ["identity", "random template"]
+    names = [r.name for r in readings(a.query_std_scale, a.benchmark)] + ["identity", "random template"]
     keys = list(rows[0][names[0]])
     mean = {n: {key: round(sum(r[n][key] for r in rows) / len(rows), 2) for key in keys} for n in names}
     complete = len(rows) == n_folds
     record = {"name": a.name, "unet": a.unet, "head": a.head, "read": a.read, "objects": a.objects,
-              "query_std_scale": a.query_std_scale, "complete": complete, "folds": rows,
+              "query_std_scale": a.query_std_scale, "benchmark": a.benchmark, "two_way": a.two_way,
+              "mirror_pair": a.mirror_pair, "complete": complete, "folds": rows,
               "mean": mean if complete else None}
     extent = f"{n_folds} folds" if complete else f"INCOMPLETE, {len(rows)} of {n_folds} folds"
     fold_cols = " | ".join(f"fold {r['fold']}" for r in rows)
-    lines = [f"# Nothing known vs the hint on held-out training categories: `{a.name}`, {extent}", "",
+    title = "The query's elevation in the benchmark setting" if a.benchmark else "Nothing known vs the hint"
+    lines = [f"# {title} on held-out training categories: `{a.name}`, {extent}", "",
              f"U-Net folds `runs/unet_cv/{a.unet}`, elevation-head folds `runs/elevation_cv/{a.head}` "
              f"(read: {a.read}); {a.objects} objects per held-out category, 5 x 5 pairs each, 337 "
              "templates; category mean, Acc in %, median in degrees. `+query`: the query's estimated "
-             f"elevation weighs the templates (`x{a.query_std_scale:g}`: its std scaled).", "",
+             f"elevation weighs the templates (`x{a.query_std_scale:g}`: its std scaled)"
+             + ("; `benchmark`: the reference pose known (the paper's protocol)." if a.benchmark else "."),
+             ("Ranking: forward." if not a.two_way else f"Ranking: two-way top-{a.two_way}"
+              + (" + the mirrored pair." if a.mirror_pair else ".")), "",
              f"| reading | {fold_cols} | mean top-1 Acc30 | top-3 | top-5 | top-1 median | flips (%) |",
              "|---|" + "---|" * (len(rows) + 5)]
     for n in names:
@@ -104,6 +119,8 @@ def summary(rows: list[dict], a, n_folds: int) -> tuple[dict, str]:
         lines.append(f"| {n} | " + " | ".join(f"{r[n]['top1_acc30']:.2f}" for r in rows)
                      + f" | **{m['top1_acc30']:.2f}** | {m['top3_acc30']:.2f} | {m['top5_acc30']:.2f}"
                      f" | {m['top1_median']:.2f} | {m['top1_flip150']:.2f} |")
+    if a.benchmark:
+        return record, "\n".join(lines) + "\n"
     lines += ["", "Nothing known as a share of the hint read the same way (top-1 Acc30, mean of the folds):", ""]
     for q in ("", "+query", f"+query x{a.query_std_scale:g}"):
         hint = sum(r["hint" + q]["top1_acc30"] for r in rows) / len(rows)
@@ -124,6 +141,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--query-std-scale", type=float, required=True,
                    help="the widened query evidence's std factor (fix it before the run, e.g. the "
                         "head CV's RMS error / std)")
+    p.add_argument("--benchmark", action="store_true",
+                   help="instead of the nothing-known readings: the benchmark setting (reference pose "
+                        "known), without and with the query's elevation")
+    p.add_argument("--two-way", type=int, default=DEFAULT_TWO_WAY,
+                   help=f"test's two-way re-scoring of the top-K (default {DEFAULT_TWO_WAY}; 0: forward)")
+    p.add_argument("--no-mirror-pair", dest="mirror_pair", action="store_false",
+                   help="without the mirrored pair's reading of the two-way candidates")
     p.add_argument("--folds", type=int, default=4)
     p.add_argument("--only", type=int, nargs="+", default=None, help="evaluate only these folds now")
     p.add_argument("--out", default=str(ROOT / "docs" / "results" / "elevation_cv"))
@@ -135,13 +159,16 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(a.out)
     path = out / f"settings_{a.name}.json"
     options = {"unet": a.unet, "head": a.head, "read": a.read, "objects": a.objects,
-               "query_std_scale": a.query_std_scale}
+               "query_std_scale": a.query_std_scale, "benchmark": a.benchmark, "two_way": a.two_way,
+               "mirror_pair": a.mirror_pair}
+    # the options records older than them lack (their ranking was not recorded: not resumable)
+    recorded_before = {"benchmark": False}
     rows: dict[int, dict] = {}
     if path.is_file():
         record = json.loads(path.read_text())
-        if {key: record.get(key) for key in options} != options:
-            raise SystemExit(f"{path}: recorded with {({key: record.get(key) for key in options})}, "
-                             f"not {options}; use another name")
+        recorded = {key: record.get(key, recorded_before.get(key)) for key in options}
+        if recorded != options:
+            raise SystemExit(f"{path}: recorded with {recorded}, not {options}; use another name")
         rows = {int(r["fold"]): r for r in record["folds"]}
     folds = category_folds(a.folds)
     for k, held_out in enumerate(folds):

@@ -165,44 +165,49 @@ def test_query_elevation_prior_weighs_templates_by_the_query_camera_elevation(fa
     """``query_elevation_prior``: the head reads the QUERY too (mirror-read: its flipped latent,
     served with the test data) and each template's log probability gains the log density of
     its direction's elevation (the query camera's, in the frame the reference elevation set up)
-    under that estimate; computed here by hand from the distances and a normal's log pdf. The
-    benchmark setting is not touched; without a head the option is refused."""
+    under that estimate; computed here by hand from the distances and a normal's log pdf, for a
+    setting on the estimated elevation and for ``benchmark`` (the object frame's +z up). The
+    full sphere of ``reference_frame`` (no up known) is not touched; without a head the option
+    is refused."""
     from nope_pl.retrieval.matching import resolve_temperature, squared_l2_distances
 
     ae = write_tiny_autoencoder(tmp_path / "ae")
     kwargs = dict(unet=tiny_unet_config(), encoder=str(ae), test_template_level=0, two_way=0)  # forward, by hand
     with pytest.raises(ValueError, match="query_elevation_prior needs elevation_head"):
         NopeModule(**kwargs, query_elevation_prior=True)
-    model = NopeModule(**kwargs, test_settings=["benchmark", "reference_frame_estimated"],
+    model = NopeModule(**kwargs, test_settings=["benchmark", "reference_frame_estimated", "reference_frame"],
                        elevation_head=str(tmp_path / "head"), query_elevation_prior=True,
                        query_elevation_std_scale=2.0)
     dm = _test_with_mirror_head(model, fake_dataset, tmp_path, seed=4)  # the queries' flips too
     batch = collate_pairs([dm.eval_dataset("unseen")[i] for i in range(0, 50, 5)])
     assert batch.query_latent_mirror is not None
     model.eval()
+    est = model.estimate_elevation(batch.query_latent, batch.query_latent_mirror)
+    normal = torch.distributions.Normal(est.elevation_deg[:, None], 2.0 * est.std_deg[:, None])
+    for setting in ("reference_frame_estimated", "benchmark"):
+        with torch.no_grad():
+            pred = model.predict_topk(batch, 3, setting)
+            templates = model.templates(batch, setting, 0, batch.ref_latent)
+            N = templates.num_templates
+            predicted = torch.stack([
+                model.unet(batch.ref_latent[i:i + 1].expand(N, -1, -1, -1), templates.R_templates[i])
+                for i in range(len(batch))])  # (B, N, c, h, w)
+            d = squared_l2_distances(batch.query_latent, predicted, "mean")  # (B, N)
+            T = resolve_temperature(d, "auto")
+            elevation = torch.rad2deg(torch.asin(templates.directions[:, 2].clamp(-1, 1)))
+            expected = torch.log_softmax(-d / T[:, None] + normal.log_prob(elevation[None]), -1)
+            model.query_elevation_prior = False
+            unweighted = model.predict_topk(batch, 3, setting)
+            model.query_elevation_prior = True
+        best = expected.topk(3, -1)
+        torch.testing.assert_close(pred.scores, best.values, atol=1e-4, rtol=1e-4)
+        torch.testing.assert_close(pred.R_topk, templates.R_templates[torch.arange(len(batch))[:, None], best.indices])
+        assert not torch.allclose(pred.scores, unweighted.scores), setting  # the prior did something
     with torch.no_grad():
-        pred = model.predict_topk(batch, 3, "reference_frame_estimated")
-        templates = model.templates(batch, "reference_frame_estimated", 0, batch.ref_latent)
-        N = templates.num_templates
-        predicted = torch.stack([
-            model.unet(batch.ref_latent[i:i + 1].expand(N, -1, -1, -1), templates.R_templates[i])
-            for i in range(len(batch))])  # (B, N, c, h, w)
-        d = squared_l2_distances(batch.query_latent, predicted, "mean")  # (B, N)
-        T = resolve_temperature(d, "auto")
-        est = model.estimate_elevation(batch.query_latent, batch.query_latent_mirror)
-        elevation = torch.rad2deg(torch.asin(templates.directions[:, 2].clamp(-1, 1)))
-        normal = torch.distributions.Normal(est.elevation_deg[:, None], 2.0 * est.std_deg[:, None])
-        expected = torch.log_softmax(-d / T[:, None] + normal.log_prob(elevation[None]), -1)
-        plain = model.predict_topk(batch, 3, "benchmark")
+        sphere = model.predict_topk(batch, 3, "reference_frame")
         model.query_elevation_prior = False
-        unweighted = model.predict_topk(batch, 3, "reference_frame_estimated")
-        model.query_elevation_prior = True
-        again = model.predict_topk(batch, 3, "benchmark")
-    best = expected.topk(3, -1)
-    torch.testing.assert_close(pred.scores, best.values, atol=1e-4, rtol=1e-4)
-    torch.testing.assert_close(pred.R_topk, templates.R_templates[torch.arange(len(batch))[:, None], best.indices])
-    assert not torch.allclose(pred.scores, unweighted.scores)  # the prior did something
-    torch.testing.assert_close(plain.scores, again.scores)  # and nothing in the benchmark setting
+        again = model.predict_topk(batch, 3, "reference_frame")
+    torch.testing.assert_close(sphere.scores, again.scores)  # and nothing on the full sphere
 
 
 def test_two_way_rescores_the_forward_candidates_by_the_reference_predicted_back(setup):

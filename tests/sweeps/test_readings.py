@@ -18,8 +18,9 @@ def test_reading_names_and_bad_readings():
     assert Reading("reference_frame_hint").name == "hint"
     assert Reading("reference_frame_marginal", 1.0).name == "marginal+query"
     assert Reading("reference_frame_estimated", 1.93).name == "estimated+query x1.93"
-    with pytest.raises(ValueError, match="benchmark"):
-        Reading("benchmark")
+    assert Reading("benchmark", 1.0).name == "benchmark+query"
+    with pytest.raises(ValueError, match="reading setting 'reference_frame'"):
+        Reading("reference_frame")  # the full sphere has no up for the query's elevation
     with pytest.raises(ValueError, match="positive"):
         Reading("reference_frame_hint", 0.0)
 
@@ -44,12 +45,14 @@ def test_each_reading_matches_a_model_built_with_its_options(fake_dataset, tmp_p
     categories = dm.split_categories("unseen")
     lookup = torch.tensor([categories.index(c) if c in categories else -1 for c in dm.category_names])
     loader = dm.test_dataloader()[0]  # the reference loops below read the pairs as Lightning does
-    readings = [Reading("reference_frame_hint"), Reading("reference_frame_hint", 2.0),
+    readings = [Reading("benchmark"), Reading("benchmark", 1.0),
+                Reading("reference_frame_hint"), Reading("reference_frame_hint", 2.0),
                 Reading("reference_frame_marginal"), Reading("reference_frame_marginal", 1.0)]
     identity = PriorBaselineModule("identity")
     got = evaluate_readings(model, dm, "unseen", readings, {"identity": identity},
                             topk=(1, 3))
-    assert set(got) == {"hint", "hint+query x2", "marginal", "marginal+query", "identity"}
+    assert set(got) == {"benchmark", "benchmark+query", "hint", "hint+query x2", "marginal",
+                        "marginal+query", "identity"}
     assert model.query_elevation_prior is False and model.query_elevation_std_scale == 1.0  # restored
 
     for reading in readings:  # the reference: a fresh model with the reading's options, alone
