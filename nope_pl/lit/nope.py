@@ -88,8 +88,9 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
             elevation head also reads the QUERY, and each template is weighed by the
             density of its query-camera elevation under that estimate (a normal, its std times
             ``query_elevation_std_scale``; :meth:`~nope_pl.models.elevation.ElevationEstimate.log_density`).
-            Needs ``elevation_head``; ``reference_frame`` is not affected. (``benchmark`` is
-            weighed since 2026-12-25; the figures before were of the other three settings.)
+            Needs ``elevation_head``; ``reference_frame`` is not affected, nor validation
+            (its curves stay comparable). (``benchmark`` is weighed since 2026-12-25; the
+            figures before were of the other three settings.)
         temperature: softmax temperature on mean squared latent distances (None: adaptive).
         two_way: re-score each pair's forward top-``two_way`` templates by the reference
             predicted back from the query (:mod:`nope_pl.retrieval.two_way`; ``two_way`` more
@@ -343,7 +344,7 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
         (``query_elevation_prior``), or None where it does not apply. ``directions`` (N, 3) or
         (B, N, 3): the template grid in the object frame or the one the reference elevation set
         up (+z up)."""
-        if not self.query_elevation_prior or setting not in _QUERY_PRIOR:
+        if not self.query_elevation_prior or setting not in _QUERY_PRIOR or self._validating():
             return None
         estimate = self.estimate_elevation(query_latent, self.flipped_latent(batch, "query"))
         return estimate.template_log_prior(directions, self.query_elevation_std_scale)
@@ -405,13 +406,16 @@ class NopeModule(ReferencesFrozenEncoder, PoseModule):
         self._bank_memo = (ref_latent, key, result)
         return result
 
+    def _validating(self) -> bool:
+        """Whether this is ``fit``'s or ``validate``'s validation: there the benchmark setting
+        is ranked as the curves of every run were (forward, no query evidence)."""
+        trainer = self._trainer
+        return trainer is not None and (trainer.validating or trainer.sanity_checking)
+
     def ranking_two_way(self) -> int:
         """The candidates re-scored backwards now: :attr:`two_way` in ``test`` and ``predict``,
         0 in validation (``fit``'s curves and ``validate`` rank forward)."""
-        trainer = self._trainer
-        if trainer is not None and (trainer.validating or trainer.sanity_checking):
-            return 0
-        return self.two_way
+        return 0 if self._validating() else self.two_way
 
     def predict_topk(self, batch: PairBatch, k: int, setting: str) -> PosePrediction:
         ref, query = self.latents(batch)

@@ -210,6 +210,26 @@ def test_query_elevation_prior_weighs_templates_by_the_query_camera_elevation(fa
     torch.testing.assert_close(sphere.scores, again.scores)  # and nothing on the full sphere
 
 
+def test_validation_ranks_without_the_query_elevation(fake_dataset, tmp_path):
+    """``query_elevation_prior`` is an evaluation option: ``fit``'s and ``validate``'s benchmark
+    validation ignores it (the curves of every run stay comparable; the flipped views a
+    mirror-read head needs are not even loaded there), while ``test``'s benchmark uses it."""
+    ae = write_tiny_autoencoder(tmp_path / "ae")
+    kwargs = dict(unet=tiny_unet_config(), encoder=str(ae), test_template_level=0,
+                  test_settings=["benchmark"], elevation_head=str(tmp_path / "head"))
+    weighed = NopeModule(**kwargs, query_elevation_prior=True)
+    dm = _test_with_mirror_head(weighed, fake_dataset, tmp_path, seed=4)
+    plain = NopeModule(**kwargs)
+    plain.load_state_dict(weighed.state_dict())
+    trainer = pl.Trainer(logger=False, enable_progress_bar=False, default_root_dir=tmp_path,
+                         enable_model_summary=False)
+    assert trainer.validate(weighed, dm) == trainer.validate(plain, dm)
+    batch = collate_pairs([dm.eval_dataset("unseen")[i] for i in range(0, 50, 5)])
+    with torch.no_grad():  # outside validation the same module weighs the benchmark's templates
+        assert not torch.allclose(weighed.eval().predict_topk(batch, 3, "benchmark").scores,
+                                  plain.eval().predict_topk(batch, 3, "benchmark").scores)
+
+
 def test_two_way_rescores_the_forward_candidates_by_the_reference_predicted_back(setup):
     """``two_way=K``: each pair's forward top-K templates re-ranked by the summed forward and
     backward distances (the reference predicted from the query and ``R.T``), written out here
